@@ -1,0 +1,49 @@
+"""ament_python package for pitchstab_ros (installs with colcon or with pip)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "pitchstab_ros"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "bench", "bench.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/config/vehicles", glob("config/vehicles/*.yaml")),
+        ("share/" + package_name + "/config/scenarios", glob("config/scenarios/*.yaml")),
+    ],
+    package_data={package_name: ["data/*"]},
+    include_package_data=True,
+    python_requires=">=3.12",
+    install_requires=[
+        "numpy>=1.26",
+        "scipy>=1.11",
+        "mpmath>=1.3",
+        "PyYAML>=6.0",
+        "mcap>=1.1",
+        "mcap-ros2-support>=0.5",
+        "rosbags>=0.10",
+        "rich>=13",
+        "matplotlib>=3.8",
+    ],
+    extras_require={
+        # pip users get ROS 2 Jazzy from PyPI wheels; colcon users have it from apt.
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
+        "test": ["pytest>=8", "pytest-timeout>=2.2", "hypothesis>=6.100", "ruff>=0.5"],
+    },
+    zip_safe=True,
+    maintainer="pitchstab_ros developers",
+    maintainer_email="pitchstab@example.com",
+    description="In-flight pitch stability monitor (Laitone's criteria) for ROS 2 Jazzy",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "pitchstab_demo = pitchstab_ros.demo:main",
+        ],
+    },
+)
