@@ -1,6 +1,7 @@
 """ament_python package for pitchstab_ros (installs with colcon or with pip)."""
 
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
@@ -16,9 +17,13 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/config/vehicles", glob("config/vehicles/*.yaml")),
         ("share/" + package_name + "/config/scenarios", glob("config/scenarios/*.yaml")),
+    ]
+    + [
+        # The sample flight bags (rosbag2 directories), so installed users can replay them too.
+        ("share/" + package_name + "/" + str(d), sorted(str(f) for f in d.iterdir() if f.is_file()))
+        for d in sorted(Path("bags").glob("*/"))
+        if d.is_dir()
     ],
-    package_data={package_name: ["data/*"]},
-    include_package_data=True,
     python_requires=">=3.12",
     install_requires=[
         "numpy>=1.26",
@@ -34,7 +39,15 @@ setup(
     extras_require={
         # pip users get ROS 2 Jazzy from PyPI wheels; colcon users have it from apt.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest>=8", "pytest-timeout>=2.2", "hypothesis>=6.100", "ruff>=0.5"],
+        "test": [
+            "pytest>=8",
+            "pytest-timeout>=2.2",
+            "hypothesis>=6.100",
+            "ruff>=0.5",
+            "colcon-core>=0.15",
+            "colcon-ros>=0.4",
+            "colcon-python-setup-py>=0.2",
+        ],
     },
     zip_safe=True,
     maintainer="pitchstab_ros developers",
@@ -44,6 +57,10 @@ setup(
     entry_points={
         "console_scripts": [
             "pitchstab_demo = pitchstab_ros.demo:main",
+            "pitchstab_monitor = pitchstab_ros.ros.node:main",
+            "pitchstab_watch = pitchstab_ros.ros.watch:main",
+            "pitchstab_sim = pitchstab_ros.sim.node:main",
+            "pitchstab_replay = pitchstab_ros.replay.cli:main",
         ],
     },
 )
