@@ -24,6 +24,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import textwrap
 import threading
 import time
 from collections.abc import Sequence
@@ -153,6 +154,11 @@ class Child:
         """Exit code, or None while running (or never started)."""
         return None if self.proc is None else self.proc.poll()
 
+    def last_line(self) -> str:
+        """The last non-empty line of its output (the one-line reason of a failure)."""
+        tail = self.tail(5).strip().splitlines()
+        return tail[-1].strip() if tail else "no output"
+
     def tail(self, lines: int = 15) -> str:
         """The last ``lines`` lines of its output."""
         try:
@@ -219,7 +225,7 @@ def sim_command(sc: DemoScenario, rate_factor: float, bag: Path, subscribers: in
         "--wait-for-subscribers",
         str(subscribers),
         "--wait-timeout",
-        "30",
+        f"{START_TIMEOUT_S:g}",
     ]
 
 
@@ -244,6 +250,12 @@ class FlightRecord:
     forecast_t: list[float] = field(default_factory=list)
     critical_altitude: list[float] = field(default_factory=list)
     envelopes: list[Envelope] = field(default_factory=list)
+
+    def forecast_at(self, t: float) -> float:
+        """The forecast critical altitude (m) last received at or before sim time ``t``."""
+        ts = np.asarray(self.forecast_t, dtype=float)
+        i = int(np.searchsorted(ts, t, side="right")) - 1
+        return float(self.critical_altitude[i]) if 0 <= i < ts.size else math.nan
 
     def altitude_at(self, t: float) -> float:
         """Altitude (m) at sim time ``t`` (linear interpolation; NaN outside the record)."""
@@ -365,15 +377,36 @@ class Onset:
     samples: int
 
 
+def first_growth_onset(t: np.ndarray, alpha: np.ndarray, run: int = 3) -> float | None:
+    """Time (s) where the envelope of ``alpha`` first turns to sustained growth, or None.
+
+    The envelope minimum (a peak of :func:`envelope_peaks`) followed by ``run`` consecutive
+    increasing peaks. Unlike :func:`envelope_growth_onset` (the *last* turn to growth that lasts
+    to the end of the record) the growth need not last: a re-entry probe's envelope grows below
+    the critical altitude and shrinks again lower down, where gravity bends the path.
+    """
+    tp, ap = envelope_peaks(t, alpha)
+    if ap.size < run + 1:
+        return None
+    grows = np.diff(ap) > 0
+    for i in range(grows.size - run + 1):
+        if grows[i : i + run].all():
+            return float(tp[i])
+    return None
+
+
 def true_onset(record: FlightRecord) -> Onset:
-    """The envelope growth onset of ``truth/alpha`` (:func:`envelope_growth_onset`)."""
+    """When the envelope of ``truth/alpha`` started to grow: the first sustained turn
+    (:func:`first_growth_onset`), else :func:`envelope_growth_onset`."""
     t = np.asarray(record.alpha_t, dtype=float)
     a = np.asarray(record.alpha, dtype=float)
     ok = np.isfinite(t)
     t, a = t[ok], a[ok]
     if t.size == 0:
         return Onset(None, math.nan, 0)
-    onset = envelope_growth_onset(t, a)
+    onset = first_growth_onset(t, a)
+    if onset is None:
+        onset = envelope_growth_onset(t, a)
     alt = record.altitude_at(onset) if onset is not None else math.nan
     return Onset(onset, alt, int(t.size))
 
@@ -391,22 +424,26 @@ def summary_lines(
     """The end-of-run summary: warnings (sim time, altitude), the true onset, lead times."""
     from pitchstab_ros.ros.watch import fmt_altitude
 
-    out = [
-        f"Summary: {sc.name} ({sc.description.splitlines()[0] if sc.description else sc.vehicle})",
-        f"  flight: {sim_end if sim_end is not None else float('nan'):.1f} s of "
-        f"{sc.duration:g} s simulated at {rate_factor:g}x real time in {wall_s:.1f} s wall",
-    ]
-    raised = [e for e in timeline if e.level in (Level.WARN, Level.ERROR, Level.STALE)]
-    changes = list(timeline)
-    if not changes:
+    out = [f"Summary: {sc.name}"]
+    if sc.description:
+        out += textwrap.wrap(sc.description, 96, initial_indent="  ", subsequent_indent="  ")
+    if sim_end is not None and sim_end < sc.duration - 0.05:
+        flown = f"{sim_end:.1f} s of {sc.duration:g} s (the flight stopped early)"
+    else:
+        flown = f"{sc.duration:g} s"
+    out.append(f"  flight: {flown} simulated at {rate_factor:g}x real time, {wall_s:.1f} s wall")
+    if not timeline:
         out.append("  warnings: none received")
     else:
-        out.append(f"  warnings ({len(raised)} raised; every change of level or reason):")
-        for e in changes:
+        n = len(_raises(timeline))
+        out.append(
+            f"  monitor timeline ({n} WARN/ERROR raised; each change of level or reason, sim time):"
+        )
+        for e in timeline:
             alt = record.altitude_at(e.t)
             alt = alt if math.isfinite(alt) else e.altitude
             out.append(
-                f"    t={e.t:8.2f} s  alt {fmt_altitude(alt):>10}  {e.level_name:<5}  "
+                f"    t={e.t:7.2f} s  alt {fmt_altitude(alt):>10}  {e.level_name:<5}  "
                 f"{e.reason or '-'}: {e.message}"
             )
     if onset.samples == 0:
@@ -422,6 +459,14 @@ def summary_lines(
         )
     if onset.samples:
         out.append(f"    (truth/alpha: {onset.samples} samples {truth_source})")
+    first_warn = next((e for e in timeline if e.level == Level.WARN), None)
+    if record.forecast_t and (first_warn is not None or onset.t is not None):
+        parts = []
+        if first_warn is not None:
+            parts.append(f"{fmt_altitude(record.forecast_at(first_warn.t))} at the first WARN")
+        if onset.t is not None:
+            parts.append(f"{fmt_altitude(record.forecast_at(onset.t))} at the onset")
+        out.append(f"  forecast critical altitude: {', '.join(parts)}")
     for lvl in (Level.WARN, Level.ERROR):
         first = next((e for e in timeline if e.level == lvl), None)
         if first is None:
@@ -441,6 +486,29 @@ def summary_lines(
 
 
 # -- plot ------------------------------------------------------------------------------------
+def amplitude_at(t: float, tp: np.ndarray, ap: np.ndarray, ta: np.ndarray, a: np.ndarray) -> float:
+    """The truth's |α| amplitude (rad) at time ``t``: the envelope peaks interpolated; before the
+    first peak, the largest |α| between ``t`` and it (the record starts mid half-cycle)."""
+    if tp.size == 0 or not math.isfinite(t):
+        return math.nan
+    if t < tp[0]:
+        w = (ta >= t) & (ta <= tp[0])
+        return float(np.max(np.abs(a[w]))) if w.any() else float(ap[0])
+    if t > tp[-1]:
+        return math.nan
+    return float(np.interp(t, tp, ap))
+
+
+def _level_spans(timeline: Sequence[Any], t_end: float) -> list[tuple[float, float, int]]:
+    """(start, end, level) of each stretch of the timeline."""
+    out = []
+    for k, e in enumerate(timeline):
+        end = timeline[k + 1].t if k + 1 < len(timeline) else t_end
+        if end > e.t:
+            out.append((e.t, end, e.level))
+    return out
+
+
 def write_plot(
     path: Path,
     sc: DemoScenario,
@@ -448,92 +516,151 @@ def write_plot(
     timeline: Sequence[Any],
     onset: Onset,
 ) -> Path:
-    """PNG: α truth with the predicted envelopes (scaled to the truth's amplitude at each forecast
-    time) and the warning times; below, altitude and the forecast critical altitude."""
+    """PNG of the run, sharing the sim-time axis:
+
+    1. α truth (deg);
+    2. its envelope (|α| peaks, log scale) with the monitor's predicted envelopes over their
+       horizon, each scaled to the truth's amplitude at its forecast time;
+    3. altitude and the forecast critical altitude.
+
+    Bands show the warning level over time, dashed lines the moments a WARN or ERROR was raised,
+    the dotted black line the true envelope growth onset.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
+    deg = 180.0 / math.pi
     t = np.asarray(record.alpha_t, dtype=float)
     a = np.asarray(record.alpha, dtype=float)
     ok = np.isfinite(t) & np.isfinite(a)
     t, a = t[ok], a[ok]
     tp, ap = envelope_peaks(t, a)
-    fig, (ax, ax2) = plt.subplots(
-        2, 1, figsize=(11, 7.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]}
+    t_end = float(t[-1]) if t.size else (record.altitude_t[-1] if record.altitude_t else 1.0)
+    fig, (ax1, ax2, ax3) = plt.subplots(
+        3, 1, figsize=(11, 9.5), sharex=True, gridspec_kw={"height_ratios": [2.2, 2.6, 1.8]}
     )
-    deg = 180.0 / math.pi
-    ax.plot(t, a * deg, color="0.35", lw=0.7, label="α truth (truth/alpha)")
+    title = f"{sc.name}: true α, the monitor's predicted envelope and its warnings"
+    fig.suptitle(title, fontsize=13)
+
+    for axis in (ax1, ax2, ax3):
+        for t0, t1, lvl in _level_spans(timeline, t_end):
+            if lvl in (Level.WARN, Level.ERROR):
+                axis.axvspan(t0, t1, color=_level_colour(lvl), alpha=_BAND_ALPHA[lvl], lw=0)
+        for e in _raises(timeline):
+            axis.axvline(e.t, color=_level_colour(e.level), lw=1.1, ls="--")
+        if onset.t is not None:
+            axis.axvline(onset.t, color="k", lw=1.5, ls=":")
+        axis.grid(alpha=0.3)
+
+    # 1. alpha
+    ax1.plot(t, a * deg, color="0.25", lw=0.6)
+    ax1.set_ylabel("α truth, deg")
+    if a.size:
+        lim = float(np.max(np.abs(a))) * deg * 1.1
+        ax1.set_ylim(-lim, lim)
+    last_x, row = -math.inf, 0
+    for e in _raises(timeline):
+        row = row + 1 if e.t - last_x < 0.08 * t_end else 0  # stagger labels of close events
+        last_x = e.t
+        ax1.annotate(
+            f"{e.level_name} {e.t:.1f} s",
+            (e.t, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(3, -12 - 11 * row),
+            textcoords="offset points",
+            fontsize=8,
+            color=_level_colour(e.level),
+            fontweight="bold",
+        )
+
+    # 2. envelope, log scale
     if tp.size:
-        ax.plot(tp, ap * deg, ".", color="0.1", ms=3, label="|α| peaks")
-
-    # Predicted envelopes: at the first WARN, the first ERROR, and a few along the flight.
-    chosen = _pick_envelopes(record.envelopes, timeline, tp, n_regular=4)
-    for env, colour, label in chosen:
-        amp0 = float(np.interp(env.t, tp, ap)) if tp.size >= 2 else math.nan
-        if not (math.isfinite(amp0) and env.values.size and math.isfinite(env.values[0])):
+        ax2.semilogy(tp, ap * deg, ".", color="0.15", ms=4, label="|α| peaks (truth)")
+    for env, colour, label in _pick_envelopes(record.envelopes, timeline, tp, n_regular=5):
+        amp0 = amplitude_at(env.t, tp, ap, t, a)
+        v = env.values
+        if not (math.isfinite(amp0) and v.size and math.isfinite(v[0]) and v[0] > 0):
             continue
-        if env.values[0] <= 0:
-            continue
-        scale = amp0 / env.values[0]
-        te = env.t + env.times
-        ax.plot(te, env.values * scale * deg, color=colour, lw=1.6, label=label)
-        ax.plot(te, -env.values * scale * deg, color=colour, lw=1.6)
-    for e in timeline:
-        if e.level in (Level.WARN, Level.ERROR):
-            for axis in (ax, ax2):
-                axis.axvline(e.t, color=_level_colour(e.level), lw=1.0, ls="--", alpha=0.8)
+        ax2.semilogy(env.t + env.times, v / v[0] * amp0 * deg, color=colour, lw=2.0, label=label)
+    ax2.set_ylabel("|α| envelope, deg (log)")
+    ax2.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    ax2.yaxis.set_minor_formatter(FuncFormatter(_minor_log_label))
+    ax2.tick_params(axis="y", which="minor", labelsize=7)
+    if tp.size:
+        lo, hi = float(np.min(ap)), max(float(np.max(ap)), float(np.max(np.abs(a))))
+        ax2.set_ylim(lo * deg / 1.4, hi * deg * 1.4)
+    ax2.plot([], [], color=_level_colour(Level.WARN), ls="--", label="WARN raised")
+    ax2.plot([], [], color=_level_colour(Level.ERROR), ls="--", label="ERROR raised")
     if onset.t is not None:
-        for axis in (ax, ax2):
-            axis.axvline(onset.t, color="k", lw=1.6, ls=":")
-    ylim = np.nanmax(np.abs(a)) * deg * 1.25 if a.size else 1.0
-    ax.set_ylim(-ylim, ylim)
-    ax.set_ylabel("angle of attack α, deg")
-    ax.set_title(f"{sc.name}: true α, predicted envelope and the monitor's warnings")
-    # Legend entries for the vertical lines.
-    ax.plot([], [], color=_level_colour(Level.WARN), ls="--", label="WARN raised")
-    ax.plot([], [], color=_level_colour(Level.ERROR), ls="--", label="ERROR raised")
-    if onset.t is not None:
-        ax.plot([], [], color="k", ls=":", lw=1.6, label="true envelope growth onset")
-    ax.legend(loc="upper left", fontsize=8, ncol=2, framealpha=0.9)
-    ax.grid(alpha=0.3)
+        ax2.plot([], [], color="k", ls=":", lw=1.5, label="true envelope growth onset")
+    for lvl in (Level.WARN, Level.ERROR):
+        ax2.fill_between(
+            [], [], color=_level_colour(lvl), alpha=2 * _BAND_ALPHA[lvl], label=f"{lvl.name} level"
+        )
+    ax2.legend(loc="upper right", fontsize=8, ncol=2, framealpha=0.9)
 
+    # 3. altitude
     if record.altitude_t:
-        ax2.plot(
+        ax3.plot(
             record.altitude_t,
             np.asarray(record.altitude) / 1000.0,
             color="tab:blue",
-            lw=1.2,
+            lw=1.4,
             label="altitude",
         )
     if record.forecast_t:
-        ax2.plot(
+        ax3.plot(
             record.forecast_t,
             np.asarray(record.critical_altitude) / 1000.0,
             ".",
             color="tab:purple",
-            ms=3,
+            ms=2.5,
             label="forecast critical altitude",
         )
     if onset.t is not None and math.isfinite(onset.altitude):
-        ax2.axhline(onset.altitude / 1000.0, color="k", lw=0.8, ls=":")
-        ax2.annotate(
-            f"true onset {onset.altitude / 1000.0:.1f} km",
+        ax3.plot(onset.t, onset.altitude / 1000.0, "ko", ms=5)
+        ax3.annotate(
+            f"true onset: {onset.altitude / 1000.0:.1f} km at {onset.t:.1f} s",
             (onset.t, onset.altitude / 1000.0),
-            xytext=(6, 6),
+            xytext=(8, 10),
             textcoords="offset points",
-            fontsize=8,
+            fontsize=9,
         )
-    ax2.set_xlabel("sim time, s")
-    ax2.set_ylabel("altitude, km")
-    ax2.legend(loc="upper right", fontsize=8)
-    ax2.grid(alpha=0.3)
+    ax3.set_xlabel("sim time, s")
+    ax3.set_ylabel("altitude, km")
+    ax3.legend(loc="upper right", fontsize=8)
+    ax3.set_xlim(0.0 if not t.size else min(0.0, float(t[0])), t_end)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _raises(timeline: Sequence[Any]) -> list[Any]:
+    """Warnings raised: WARN or ERROR at a level at least the previous one's (a new reason at the
+    same level counts; a drop from ERROR to WARN does not)."""
+    out = []
+    prev = Level.OK
+    for e in timeline:
+        if e.level in (Level.WARN, Level.ERROR) and e.level >= prev:
+            out.append(e)
+        prev = e.level if e.level in (Level.WARN, Level.ERROR) else Level.OK
+    return out
+
+
+def _minor_log_label(v: float, _pos: int) -> str:
+    """Minor ticks of a log axis: label 2, 3 and 5 times a power of ten only."""
+    if v <= 0:
+        return ""
+    mantissa = round(v / 10 ** math.floor(math.log10(v)), 6)
+    return f"{v:g}" if mantissa in (2.0, 3.0, 5.0) else ""
+
+
+_BAND_ALPHA = {Level.WARN: 0.07, Level.ERROR: 0.10}
 
 
 def _level_colour(level: int) -> str:
@@ -676,6 +803,7 @@ def _run(
 
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     from pitchstab_ros.ros.watch import (
         PlainReporter,
@@ -686,7 +814,8 @@ def _run(
     )
 
     context = rclpy.Context()
-    rclpy.init(context=context)
+    # Our own SIGINT/SIGTERM handling stops the children in order; rclpy's would race it.
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor(context=context)
     watch = None
     spinner = None
@@ -697,9 +826,11 @@ def _run(
         state = WatchState(monitor=MONITOR_NODE)
         watch = WatchNode(state, node=node)
         recorder = DemoRecorder(watch, record)
+        # Both at once: the simulator computes the flight first, then holds its start until the
+        # monitor and this node subscribe (--wait-for-subscribers), so nothing is missed.
         monitor.start(env)
-        _wait_for_monitor(node, monitor, time.monotonic() + START_TIMEOUT_S)
         sim.start(env)
+        _wait_for_monitor(node, monitor, time.monotonic() + START_TIMEOUT_S)
         executor.add_node(node)
         spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
         spinner.start()
@@ -714,19 +845,23 @@ def _run(
             return render(
                 state,
                 progress=_progress(state.clock, sc.duration, rate, time.monotonic() - t_wall0),
+                height=console.height,
             )
 
         def step() -> bool:
             """One poll; False when the flight is over."""
             if monitor.poll() is not None:
                 raise DemoError(
-                    f"the monitor node exited during the flight (code {monitor.poll()})",
+                    f"the monitor node exited during the flight (code {monitor.poll()}): "
+                    f"{monitor.last_line()}",
                     monitor.tail(),
                 )
             code = sim.poll()
             if code is not None:
                 if code != 0:
-                    raise DemoError(f"the simulator failed (exit code {code})", sim.tail())
+                    raise DemoError(
+                        f"the simulator failed (exit code {code}): {sim.last_line()}", sim.tail()
+                    )
                 return False
             if time.monotonic() - t_wall0 > wall_limit:
                 raise DemoError(f"the flight did not finish within {wall_limit:.0f} s wall")
@@ -794,7 +929,10 @@ def _wait_for_monitor(node: Any, monitor: Child, deadline: float) -> None:
     while time.monotonic() < deadline:
         code = monitor.poll()
         if code is not None:
-            raise DemoError(f"the monitor node failed to start (exit code {code})", monitor.tail())
+            raise DemoError(
+                f"the monitor node failed to start (exit code {code}): {monitor.last_line()}",
+                monitor.tail(),
+            )
         names = {n for n, _ in node.get_node_names_and_namespaces()}
         if MONITOR_NODE in names and node.count_publishers(topic) > 0:
             return
@@ -834,6 +972,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _term)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # also when started in background
     try:
         return run(args, sys.stdout)
     except DemoError as exc:

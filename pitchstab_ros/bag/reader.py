@@ -29,7 +29,7 @@ import re
 import struct
 import zlib
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
@@ -334,6 +334,15 @@ class BagSource:
             if summary is not None and summary.statistics is not None:
                 used = set(summary.statistics.channel_message_counts)
                 usable = usable and used <= set(summary.channels)
+            if usable and summary is not None:
+                bad = _summary_crc_problem(fh, size) or _bad_chunk_index(
+                    fh, summary.chunk_indexes, size
+                )
+                if bad:
+                    self._report(
+                        f"{fp}: the summary's chunk index is wrong ({bad}); scanning records"
+                    )
+                    usable = False
             if usable:
                 assert summary is not None
                 self._use_summary(f, summary, size)
@@ -349,11 +358,6 @@ class BagSource:
         for cid, ch in summary.channels.items():
             f.channels[cid] = self._channel_info(f.path, ch, schemas.get(ch.schema_id))
         for n, ci in enumerate(sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)):
-            if ci.chunk_start_offset + ci.chunk_length > size:
-                self._report(
-                    f"{f.path}: chunk {n} at offset {ci.chunk_start_offset} runs past the end of "
-                    f"the file ({size} bytes); read up to the end"
-                )
             f.units.append(
                 _Unit(
                     "chunk",
@@ -672,6 +676,25 @@ class BagSource:
         msg = f"{self.path}: no topic {name!r}; the bag has {self.describe_topics()}"
         raise BagError(msg)
 
+    def decoder(self, topic: str) -> Callable[[bytes | memoryview], object]:
+        """A function CDR bytes -> message for ``topic`` (to decode ``decode=False`` messages).
+
+        Raises
+        ------
+        BagError
+            If the bag has no such topic or the topic is undecodable (with the reason).
+        """
+        self.topic(topic)
+        if topic in self.undecodable_topics:
+            msg = f"{self.path}: topic {topic} cannot be decoded ({self.undecodable_topics[topic]})"
+            raise BagError(msg)
+        for f in self._files:
+            for ch in f.channels.values():
+                if ch.topic == topic and ch.decoder.typestore is not None:
+                    return ch.decoder.decode
+        msg = f"{self.path}: topic {topic} has no decodable channel"
+        raise BagError(msg)
+
     def describe_topics(self) -> str:
         """``"/a (std_msgs/msg/Float64, 10 msgs), /b (...)"`` or ``"no topics"``."""
         if not self.topics:
@@ -694,19 +717,33 @@ class BagSource:
         BagError
             If ``topics`` names a topic the bag does not have.
         """
-        wanted: set[str] | None = None
-        if topics is not None:
-            wanted = set([topics] if isinstance(topics, str) else topics)
-            missing = wanted - {t.name for t in self.topics}
-            if missing:
-                msg = (
-                    f"{self.path}: no topic(s) {', '.join(sorted(missing))}; "
-                    f"the bag has {self.describe_topics()}"
-                )
-                raise BagError(msg)
-        return self._merge(wanted, decode)
+        return self._merge(self._wanted(topics), "decode" if decode else "raw")
 
-    def _merge(self, wanted: set[str] | None, decode: bool) -> Iterator[BagMessage]:
+    def raw_messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[int, str, Any]]:
+        """Like ``messages(topics, decode=False)`` but yields plain ``(log_time_ns, topic,
+        cdr)`` tuples: the cheapest way through a bag (the replay's input path).
+
+        Raises
+        ------
+        BagError
+            If ``topics`` names a topic the bag does not have.
+        """
+        return self._merge(self._wanted(topics), "tuple")
+
+    def _wanted(self, topics: Iterable[str] | None) -> set[str] | None:
+        if topics is None:
+            return None
+        wanted = set([topics] if isinstance(topics, str) else topics)
+        missing = wanted - {t.name for t in self.topics}
+        if missing:
+            msg = (
+                f"{self.path}: no topic(s) {', '.join(sorted(missing))}; "
+                f"the bag has {self.describe_topics()}"
+            )
+            raise BagError(msg)
+        return wanted
+
+    def _merge(self, wanted: set[str] | None, mode: str) -> Iterator[Any]:
         handles: dict[int, BinaryIO] = {}
         heap: list[tuple[Any, ...]] = []
         try:
@@ -730,56 +767,63 @@ class BagSource:
                             heap = [h for h in heap if h[1] != fidx]
                             heapq.heapify(heap)
                             continue
-                    msgs = self._load(f, fh, u, wanted, decode)
-                    if msgs:
-                        heapq.heappush(heap, (msgs[0].log_time_ns, fidx, off, 0, f, msgs))
+                    loaded = self._load(f, fh, u, wanted, mode)
+                    if loaded[0]:
+                        heapq.heappush(heap, (loaded[0][0], fidx, off, 0, f, loaded))
                     continue
-                msgs = u
+                times, msgs = u
                 i = item[3]
                 n = len(msgs)
                 if heap:
                     top_t = heap[0][0]
                     top = heap[0][:4]
                     while i < n:
-                        m = msgs[i]
-                        t = m.log_time_ns
+                        t = times[i]
                         if t > top_t or (t == top_t and (t, fidx, off, i) > top):
                             break
-                        yield m
-                        i += 1
-                else:
-                    while i < n:
                         yield msgs[i]
                         i += 1
+                else:
+                    yield from msgs[i:] if i else msgs
+                    i = n
                 if i < n:
-                    heapq.heappush(heap, (msgs[i].log_time_ns, fidx, off, i, f, msgs))
+                    heapq.heappush(heap, (times[i], fidx, off, i, f, u))
         finally:
             for fh in handles.values():
                 fh.close()
 
     def _load(
-        self, f: _File, fh: BinaryIO, u: _Unit, wanted: set[str] | None, decode: bool
-    ) -> list[BagMessage]:
+        self, f: _File, fh: BinaryIO, u: _Unit, wanted: set[str] | None, mode: str
+    ) -> tuple[list[int], list[Any]]:
+        """The messages of a unit in log-time order, as (times, items); items are BagMessages
+        (mode "decode" or "raw") or (log_time_ns, topic, cdr) tuples (mode "tuple")."""
         where = (
             f"{f.path}: chunk {u.number} at offset {u.offset}"
             if u.kind == "chunk"
             else f"{f.path}: records at offset {u.offset}"
         )
-        fh.seek(u.offset)
-        raw = fh.read(u.length)
+        try:
+            fh.seek(u.offset)
+            raw = fh.read(u.length)
+        except (OSError, OverflowError, ValueError) as exc:
+            self._report(f"{where}: cannot be read ({exc}); skipped")
+            return [], []
         problems: list[str] = []
         if u.kind == "chunk":
             if len(raw) < 9:
                 self._report(f"{where}: missing (file too short)")
-                return []
+                return [], []
             op, length = _REC.unpack_from(raw)
             if op != _OP_CHUNK:
                 self._report(f"{where}: no chunk record there (opcode {op:#x}); chunk skipped")
-                return []
+                return [], []
             buf, problems = _chunk_plain(memoryview(raw)[9 : 9 + length], length)
         else:
             buf = memoryview(raw)
-        out: list[BagMessage] = []
+        out: list[Any] = []
+        times: list[int] = []
+        decode = mode == "decode"
+        tuples = mode == "tuple"
         fails: Counter[str] = Counter()
         first_err: dict[str, str] = {}
         unknown_channels: Counter[int] = Counter()
@@ -821,6 +865,13 @@ class BagSource:
             topic = ch.topic
             if wanted is not None and topic not in wanted:
                 continue
+            if tuples:
+                if lt < last:
+                    ordered = False
+                last = lt
+                times.append(lt)
+                out.append((lt, topic, data))
+                continue
             if not decode:
                 msg = None
             elif topic in undecodable or ch.decoder.typestore is None:
@@ -835,6 +886,7 @@ class BagSource:
             if lt < last:
                 ordered = False
             last = lt
+            times.append(lt)
             out.append(BagMessage(lt, topic, ch.msgtype, msg, data))
         if problems:
             problems.append(f"{n_msgs} message(s) salvaged")
@@ -846,9 +898,11 @@ class BagSource:
             )
         for cid, k in unknown_channels.items():
             self._report(f"{where}: {k} message(s) on unknown channel id {cid}; skipped")
-        if not ordered:
-            out.sort(key=_log_time)  # stable: equal times keep file order
-        return out
+        if not ordered:  # stable: equal times keep file order
+            order = sorted(range(len(times)), key=times.__getitem__)
+            times = [times[k] for k in order]
+            out = [out[k] for k in order]
+        return times, out
 
     def _report(self, text: str) -> None:
         if text not in self._damage_seen:
@@ -917,57 +971,108 @@ def _chunk_plain(body: bytes | memoryview, length: int) -> tuple[memoryview, lis
         problems.append(f"chunk cut off after {len(data)} of {rlen} bytes")
     if usize > _MAX_RECORD:
         return lost, [f"chunk claims {usize} uncompressed bytes; chunk lost"]
-    try:
-        if compression == "":
-            plain = data
-        elif compression == "zstd":
-            plain = memoryview(_unzstd(data, usize))
-        elif compression == "lz4":
-            plain = memoryview(_unlz4(data))
-        else:
-            msg = f"compression {compression!r} is not supported (zstd, lz4, none); chunk lost"
-            return lost, [msg]
-    except (zstandard.ZstdError, RuntimeError, ValueError, OSError) as exc:
-        return lost, [f"{compression} data cannot be decompressed ({_one_line(exc)}); chunk lost"]
-    if len(plain) != usize and not short:
-        problems.append(f"only {len(plain)} of {usize} bytes could be decompressed")
-    if not short and crc and len(plain) == usize and zlib.crc32(plain) != crc:
-        return lost, ["CRC mismatch (corrupted chunk); its messages are skipped"]
+    if compression == "":
+        plain, frame_done = data, not short
+    elif compression in ("zstd", "lz4"):
+        try:
+            out, frame_done = _decompress(compression, data)
+        except (zstandard.ZstdError, RuntimeError, ValueError, OSError) as exc:
+            return lost, [
+                f"{compression} data cannot be decompressed ({_one_line(exc)}); chunk lost"
+            ]
+        plain = memoryview(out)
+    else:
+        msg = f"compression {compression!r} is not supported (zstd, lz4, none); chunk lost"
+        return lost, [msg]
+    if frame_done:
+        # all the records are there (a compressed frame that ended, or complete plain records)
+        if crc and zlib.crc32(plain) != crc:
+            return lost, ["CRC mismatch (corrupted chunk); its messages are skipped"]
+        if len(plain) != usize:
+            problems.append(f"{len(plain)} bytes instead of the {usize} its header says")
+    elif not (short or truncated):
+        # corrupt, not cut off: a prefix decoded before the decompressor gave up
+        if crc:
+            return lost, [
+                f"{compression} data corrupt after {len(plain)} of {usize} bytes; the chunk's CRC "
+                f"cannot vouch for a part, so its messages are skipped"
+            ]
+        problems.append(
+            f"{compression} data corrupt after {len(plain)} of {usize} bytes (no CRC to check "
+            f"the part read)"
+        )
     return plain, problems
 
 
-def _unzstd(data: memoryview, usize: int) -> bytes:
-    """Decompress a zstd chunk; if it is cut off or corrupt, as much as decodes."""
+def _decompress(compression: str, data: memoryview) -> tuple[bytes, bool]:
+    """Decompress a chunk: (output, whether the frame ended). A cut-off or corrupt frame gives
+    what decoded before the end or the error."""
     raw = bytes(data)
+    if compression == "zstd":
+        dobj = zstandard.ZstdDecompressor().decompressobj()
+        err: type[Exception] = zstandard.ZstdError
+    else:
+        dobj = lz4.frame.LZ4FrameDecompressor()
+        err = RuntimeError
     try:
-        return zstandard.ZstdDecompressor().decompress(raw, max_output_size=usize)
-    except zstandard.ZstdError:
+        out = dobj.decompress(raw)
+        return out, bool(dobj.eof)
+    except err:
         pass
-    dobj = zstandard.ZstdDecompressor().decompressobj()
-    out = []
-    step = 1 << 14
+    # decode piecewise to keep what precedes the corruption
+    dobj = (
+        zstandard.ZstdDecompressor().decompressobj()
+        if compression == "zstd"
+        else lz4.frame.LZ4FrameDecompressor()
+    )
+    parts = []
+    step = 1 << 12
     for i in range(0, len(raw), step):
         try:
-            out.append(dobj.decompress(raw[i : i + step]))
-        except zstandard.ZstdError:
-            if not out:
+            parts.append(dobj.decompress(raw[i : i + step]))
+        except err:
+            if not parts:
                 raise
             break
-    return b"".join(out)
+    return b"".join(parts), False
 
 
-def _unlz4(data: memoryview) -> bytes:
-    """Decompress an lz4 frame chunk; if it is cut off, as much as decodes."""
-    raw = bytes(data)
-    try:
-        return lz4.frame.decompress(raw)
-    except RuntimeError:
-        pass
-    return lz4.frame.LZ4FrameDecompressor().decompress(raw)
+def _bad_chunk_index(fh: BinaryIO, indexes: list[Any], size: int) -> str:
+    """Why the chunk index cannot be trusted ("" if every entry points at a chunk record)."""
+    for ci in indexes:
+        start, length = ci.chunk_start_offset, ci.chunk_length
+        if start < len(MAGIC) or length < 9 or start + length > size:
+            return f"chunk at offset {start} of {length} bytes lies outside the file ({size} bytes)"
+        if ci.message_start_time > ci.message_end_time:
+            return f"chunk at offset {start} has start time after end time"
+        fh.seek(start)
+        hdr = fh.read(9 + 16)
+        if len(hdr) < 25:
+            return f"chunk at offset {start} is cut off"
+        op, rec_len = _REC.unpack_from(hdr)
+        if op != _OP_CHUNK or rec_len + 9 != length:
+            return f"no chunk record of {length} bytes at offset {start}"
+        if struct.unpack_from("<QQ", hdr, 9) != (ci.message_start_time, ci.message_end_time):
+            return f"chunk at offset {start} has other times than its index entry"
+    return ""
 
 
-def _log_time(m: BagMessage) -> int:
-    return m.log_time_ns
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offset start, crc
+
+
+def _summary_crc_problem(fh: BinaryIO, size: int) -> str:
+    """Why the summary section fails its CRC ("" if it passes or carries no CRC)."""
+    footer_at = size - len(MAGIC) - _FOOTER.size
+    if footer_at < len(MAGIC):
+        return ""
+    fh.seek(footer_at)
+    op, _, start, _, crc = _FOOTER.unpack(fh.read(_FOOTER.size))
+    if op != _OP_FOOTER or crc == 0 or start == 0 or start > footer_at:
+        return ""
+    fh.seek(start)
+    covered = fh.read(footer_at + _FOOTER.size - 4 - start)
+    actual = zlib.crc32(covered)
+    return "" if actual == crc else f"summary CRC {actual:#010x} != {crc:#010x}"
 
 
 def _natural_key(p: Path) -> list[Any]:

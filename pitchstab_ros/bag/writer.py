@@ -19,14 +19,13 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Self
 
-from mcap.writer import CompressionType
-from mcap.writer import Writer as McapWriter
-
+from ._mcap import McapFileWriter
 from .errors import BagError
 from .metadata import (
     BagInfo,
@@ -38,12 +37,7 @@ from .metadata import (
 from .qos import QOS_RELIABLE, QosProfile, as_profiles, profiles_to_yaml
 from .types import jazzy_typestore, msgdef_and_hash, normalize_msgtype
 
-_COMPRESSION = {
-    "": CompressionType.NONE,
-    "none": CompressionType.NONE,
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-}
+_COMPRESSION = {"": "", "none": "", "zstd": "zstd", "lz4": "lz4"}
 _MAX_TIME = 2**64 - 1
 
 
@@ -59,8 +53,23 @@ def _library_id() -> str:
     return f"pitchstab_ros {ours}; mcap-python {theirs}"
 
 
+def _as_time(value: object) -> int:
+    """An integral ns value given as another number type (numpy int, integral float)."""
+    if isinstance(value, bool):
+        msg = f"log_time_ns must be an integer (ns), got {value!r}"
+        raise BagError(msg)
+    try:
+        as_int = int(value)  # type: ignore[call-overload]
+        if as_int != value:
+            raise ValueError
+    except (TypeError, ValueError, OverflowError):
+        msg = f"log_time_ns must be an integer (ns), got {value!r}"
+        raise BagError(msg) from None
+    return as_int
+
+
 class _Topic:
-    __slots__ = ("channel_id", "count", "hash", "msgtype", "name", "qos")
+    __slots__ = ("channel_id", "hash", "msgtype", "name", "qos")
 
     def __init__(
         self, name: str, msgtype: str, qos: tuple[QosProfile, ...], channel_id: int, rihs: str
@@ -70,7 +79,6 @@ class _Topic:
         self.qos = qos
         self.channel_id = channel_id
         self.hash = rihs
-        self.count = 0
 
 
 class BagWriter:
@@ -133,9 +141,6 @@ class BagWriter:
         self._file_name = f"{self.path.name}_0.mcap"
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
-        self._count = 0
-        self._t_min = _MAX_TIME
-        self._t_max = 0
         self._closed = False
         try:
             if self.partial_path.exists():
@@ -145,12 +150,13 @@ class BagWriter:
         except OSError as exc:
             msg = f"{self.partial_path}: cannot create the bag directory ({exc.strerror or exc})"
             raise BagError(msg) from None
-        self._mcap = McapWriter(
+        self._mcap = McapFileWriter(
             self._stream,
+            profile="ros2",
+            library=_library_id(),
             chunk_size=int(chunk_size),
             compression=_COMPRESSION[compression],
         )
-        self._mcap.start(profile="ros2", library=_library_id())
         self._typestore = jazzy_typestore()
 
     # -- context manager ------------------------------------------------------------------
@@ -200,14 +206,12 @@ class BagWriter:
             return
         text, rihs = msgdef_and_hash(msgtype, self._typestore)
         if msgtype not in self._schemas:
-            self._schemas[msgtype] = self._mcap.register_schema(
-                name=msgtype, encoding="ros2msg", data=text.encode()
-            )
-        channel_id = self._mcap.register_channel(
-            topic=name,
-            message_encoding="cdr",
-            schema_id=self._schemas[msgtype],
-            metadata={"offered_qos_profiles": profiles_to_yaml(profiles), "topic_type_hash": rihs},
+            self._schemas[msgtype] = self._mcap.add_schema(msgtype, "ros2msg", text.encode())
+        channel_id = self._mcap.add_channel(
+            name,
+            "cdr",
+            self._schemas[msgtype],
+            {"offered_qos_profiles": profiles_to_yaml(profiles), "topic_type_hash": rihs},
         )
         self._topics[name] = _Topic(name, msgtype, profiles, channel_id, rihs)
 
@@ -238,7 +242,7 @@ class BagWriter:
             raise BagError(msg_) from None
         self._add(t, log_time_ns, bytes(data))
 
-    def write_serialized(self, topic: str, log_time_ns: int, data: bytes) -> None:
+    def write_serialized(self, topic: str, log_time_ns: int, data: bytes | memoryview) -> None:
         """Write raw CDR (encapsulation header included), e.g. from rclpy's serialize_message.
 
         Raises
@@ -247,33 +251,41 @@ class BagWriter:
             Unknown topic, data that is not CDR, or a time outside [0, 2**64).
         """
         t = self._get_topic(topic)
-        if len(data) < 4 or bytes(data[:2]) not in (b"\x00\x00", b"\x00\x01"):
+        if len(data) < 4 or data[0] != 0 or data[1] > 1:
             msg = (
                 f"{self.path}: data for {topic} is not CDR (needs a 4-byte encapsulation "
                 f"header 00 00/00 01), got {bytes(data[:4])!r}"
             )
             raise BagError(msg)
-        self._add(t, log_time_ns, bytes(data))
+        self._add(t, log_time_ns, data)
 
-    def _add(self, t: _Topic, log_time_ns: int, data: bytes) -> None:
-        if isinstance(log_time_ns, bool) or not isinstance(log_time_ns, int):
-            try:
-                if float(log_time_ns) != int(log_time_ns):
-                    raise ValueError
-                log_time_ns = int(log_time_ns)
-            except (TypeError, ValueError, OverflowError):
-                msg = f"log_time_ns must be an integer (ns), got {log_time_ns!r}"
-                raise BagError(msg) from None
+    def _add(self, t: _Topic, log_time_ns: int, data: bytes | memoryview) -> None:
+        if type(log_time_ns) is not int:
+            log_time_ns = _as_time(log_time_ns)
         if not 0 <= log_time_ns <= _MAX_TIME:
             msg = f"log_time_ns must be in [0, 2**64) ns, got {log_time_ns}"
             raise BagError(msg)
-        self._mcap.add_message(
-            channel_id=t.channel_id, log_time=log_time_ns, data=data, publish_time=log_time_ns
-        )
-        t.count += 1
-        self._count += 1
-        self._t_min = min(self._t_min, log_time_ns)
-        self._t_max = max(self._t_max, log_time_ns)
+        self._mcap.add_message(t.channel_id, log_time_ns, data)
+
+    def serialized_writer(self, topic: str) -> Callable[[int, bytes | memoryview], None]:
+        """A function ``(log_time_ns, cdr) -> None`` writing to ``topic`` with the checks done
+        once here: for copying many messages known to be CDR (e.g. from a BagSource with
+        ``decode=False``). Times must be ints in [0, 2**64); the data is not checked.
+
+        Raises
+        ------
+        BagError
+            If the topic was not added.
+        """
+        channel = self._get_topic(topic).channel_id
+        add = self._mcap.add_message
+
+        def write(log_time_ns: int, data: bytes | memoryview) -> None:
+            if self._closed:
+                self._check_open()
+            add(channel, log_time_ns, data)
+
+        return write
 
     def _get_topic(self, topic: str) -> _Topic:
         self._check_open()
@@ -291,17 +303,18 @@ class BagWriter:
     @property
     def message_count(self) -> int:
         """Messages written so far."""
-        return self._count
+        return self._mcap.message_count
 
     # -- finishing ------------------------------------------------------------------------
     def info(self) -> BagInfo:
         """The metadata as it would be written now."""
-        start = self._t_min if self._count else 0
-        duration = self._t_max - self._t_min if self._count else 0
+        count = self._mcap.message_count
+        lo, hi = self._mcap.time_range or (0, 0)
+        start, duration = lo, hi - lo
         return BagInfo(
             duration_ns=duration,
             starting_time_ns=start,
-            message_count=self._count,
+            message_count=count,
             topics=[
                 TopicRecord(
                     name=t.name,
@@ -309,12 +322,12 @@ class BagWriter:
                     serialization_format="cdr",
                     qos=t.qos,
                     type_description_hash=t.hash,
-                    message_count=t.count,
+                    message_count=self._mcap.channel_count(t.channel_id),
                 )
                 for t in self._topics.values()
             ],
             relative_file_paths=[self._file_name],
-            files=[FileRecord(self._file_name, start, duration, self._count)],
+            files=[FileRecord(self._file_name, start, duration, count)],
             custom_data=self._custom_data,
         )
 

@@ -1,4 +1,4 @@
-"""The monitor's parameter table: one source for the node's descriptors, replay --params, validation.
+"""The monitor's parameter table: one source for node descriptors, replay --params, validation.
 
 Every parameter has a flat dotted ROS name (``vehicle.mass``), a default, a one-line description
 with the unit, a range or a list of choices. :func:`config_from_parameters` merges flat values over
@@ -25,10 +25,10 @@ from .messages import INPUT_NAMES, INPUT_TYPES
 __all__ = [
     "PARAMETERS",
     "PARAMETERS_BY_NAME",
+    "VEHICLE_KEYS",
     "ConfigError",
     "MonitorConfig",
     "ParameterSpec",
-    "VEHICLE_KEYS",
     "check_vehicle_complete",
     "config_from_parameters",
     "load_params_files",
@@ -160,6 +160,15 @@ _FLIGHT = (
         max=_HALF_PI,
         auto_or_number=True,
     ),
+    _p(
+        "flight.gamma_filter_s",
+        1.0,
+        "time constant of the low-pass on the estimated sin(gamma0) (auto only; 0 = none), s: "
+        "a straight path has a constant gamma0, and the climb-rate noise would enter every k",
+        "s",
+        min=0.0,
+        max=600.0,
+    ),
 )
 
 _ATMOSPHERE = (
@@ -182,7 +191,7 @@ _ATMOSPHERE = (
     ),
     _p(
         "atmosphere.fit_window_m",
-        3000.0,
+        5000.0,
         "altitude window of the (rho0, beta) fit of the exponential atmosphere, m",
         "m",
         min=10.0,
@@ -200,7 +209,14 @@ _FORECAST = (
         min_exclusive=True,
         max=3600.0,
     ),
-    _p("forecast.points", 200, "points of the predicted envelope over the horizon", "", min=2, max=10000),
+    _p(
+        "forecast.points",
+        200,
+        "points of the predicted envelope over the horizon",
+        "",
+        min=2,
+        max=10000,
+    ),
     _p(
         "forecast.rate_hz",
         10.0,
@@ -375,13 +391,6 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 PARAMETERS_BY_NAME: dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}
 
 
-def _describe_range(spec: ParameterSpec) -> str:
-    lo = "(" if spec.min_exclusive else "["
-    hi = ")" if spec.max_exclusive else "]"
-    unit = f" {spec.unit}" if spec.unit else ""
-    return f"{lo}{spec.min:g}, {spec.max:g}{hi}{unit}"
-
-
 def _check_value(spec: ParameterSpec, value: Any) -> float | int | str | bool:
     """The validated value of one parameter (normalised type), or ConfigError naming the key."""
     key = spec.name
@@ -417,13 +426,12 @@ def _check_value(spec: ParameterSpec, value: Any) -> float | int | str | bool:
         num = float(value)
         if not math.isfinite(num):
             raise ConfigError(key, f"must be finite{unit}, got {value!r}")
-    rng = _describe_range(spec) if spec.min is not None and spec.max is not None else ""
     if spec.min is not None and (num <= spec.min if spec.min_exclusive else num < spec.min):
         op = ">" if spec.min_exclusive else ">="
-        raise ConfigError(key, f"must be {op} {spec.min:g}{unit}, got {value!r} (range {rng})")
+        raise ConfigError(key, f"must be {op} {spec.min:g}{unit}, got {value!r}")
     if spec.max is not None and (num >= spec.max if spec.max_exclusive else num > spec.max):
         op = "<" if spec.max_exclusive else "<="
-        raise ConfigError(key, f"must be {op} {spec.max:g}{unit}, got {value!r} (range {rng})")
+        raise ConfigError(key, f"must be {op} {spec.max:g}{unit}, got {value!r}")
     return num
 
 
@@ -443,6 +451,7 @@ class MonitorConfig:
     vehicle: Vehicle
     vehicle_name: str
     flight_path_angle: float | None
+    gamma_filter_s: float
     atmosphere_source: str
     scale_height: float | None
     fit_window_m: float
@@ -535,7 +544,9 @@ def config_from_parameters(
     for key, value in values.items():
         spec = PARAMETERS_BY_NAME.get(key)
         if spec is None:
-            close = [p.name for p in PARAMETERS if p.name.rsplit(".", 1)[-1] == key.rsplit(".", 1)[-1]]
+            close = [
+                p.name for p in PARAMETERS if p.name.rsplit(".", 1)[-1] == key.rsplit(".", 1)[-1]
+            ]
             hint = f"; did you mean {close[0]!r}?" if close else "; see PARAMETERS for the names"
             raise ConfigError(key, f"is not a parameter of the monitor{hint}")
         merged[key] = _check_value(spec, value)
@@ -558,14 +569,16 @@ def _build(v: dict[str, Any]) -> MonitorConfig:
             f"must be >= warnings.warn_ratio ({v['warnings.warn_ratio']!r}), "
             f"got {v['warnings.error_ratio']!r}",
         )
-    if v["regime.level_angle"] * v["regime.hysteresis"] >= v["regime.min_climb_angle"] / v[
-        "regime.hysteresis"
-    ]:
+    if (
+        v["regime.level_angle"] * v["regime.hysteresis"]
+        >= v["regime.min_climb_angle"] / v["regime.hysteresis"]
+    ):
         raise ConfigError(
             "regime.level_angle",
             f"times regime.hysteresis must stay below regime.min_climb_angle / regime.hysteresis "
             f"(level and climbing must not overlap), got level_angle {v['regime.level_angle']!r}, "
-            f"min_climb_angle {v['regime.min_climb_angle']!r}, hysteresis {v['regime.hysteresis']!r}",
+            f"min_climb_angle {v['regime.min_climb_angle']!r}, "
+            f"hysteresis {v['regime.hysteresis']!r}",
         )
     fpa = v["flight.flight_path_angle"]
     conv = v["vehicle.rate_reference"]
@@ -589,6 +602,7 @@ def _build(v: dict[str, Any]) -> MonitorConfig:
         vehicle=vehicle,
         vehicle_name=v["vehicle.name"],
         flight_path_angle=None if fpa == "auto" else float(fpa),
+        gamma_filter_s=v["flight.gamma_filter_s"],
         atmosphere_source=v["atmosphere.source"],
         scale_height=None if sh == "auto" else float(sh),
         fit_window_m=v["atmosphere.fit_window_m"],
@@ -681,18 +695,24 @@ def load_params_files(
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
-            raise ConfigError("", f"params file {str(path)!r} cannot be read: {exc.strerror or exc}") from exc
+            raise ConfigError(
+                "", f"params file {str(path)!r} cannot be read: {exc.strerror or exc}"
+            ) from exc
         try:
             doc = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-            raise ConfigError("", f"params file {str(path)!r} is not valid YAML{where}: {exc}") from exc
+            raise ConfigError(
+                "", f"params file {str(path)!r} is not valid YAML{where}: {exc}"
+            ) from exc
         if doc is None:
             continue
         if not isinstance(doc, Mapping):
             raise ConfigError(
-                "", f"params file {str(path)!r} must map node names to ros__parameters, got {type(doc).__name__}"
+                "",
+                f"params file {str(path)!r} must map node names to ros__parameters, "
+                f"got {type(doc).__name__}",
             )
         matched = False
         for top, section in doc.items():
@@ -708,7 +728,8 @@ def load_params_files(
             if not isinstance(section, Mapping) or "ros__parameters" not in section:
                 raise ConfigError(
                     f"{top_s}.ros__parameters",
-                    f"is missing in params file {str(path)!r}; write '{top_s}: {{ros__parameters: ...}}'",
+                    f"is missing in params file {str(path)!r}; "
+                    f"write '{top_s}: {{ros__parameters: ...}}'",
                 )
             params = section["ros__parameters"]
             if params is None:

@@ -3,15 +3,17 @@
 Fields are read by name, so rclpy messages and rosbags dataclasses work alike. The value is not
 judged here (NaN, negative density, ...): :meth:`Monitor.push` judges and counts it.
 
-| input | default type | also accepted | value |
-|---|---|---|---|
-| velocity | std_msgs/msg/Float64 | geometry_msgs/msg/TwistStamped, geometry_msgs/msg/Vector3Stamped, nav_msgs/msg/Odometry | norm of the linear velocity, m/s |
-| altitude | std_msgs/msg/Float64 | geometry_msgs/msg/PointStamped (z), sensor_msgs/msg/NavSatFix (altitude), nav_msgs/msg/Odometry (pose z) | m |
-| density | std_msgs/msg/Float64 | - | kg/m^3 |
-| pressure | sensor_msgs/msg/FluidPressure (fluid_pressure) | std_msgs/msg/Float64 | static pressure, Pa |
-| temperature | sensor_msgs/msg/Temperature (temperature) | std_msgs/msg/Float64 | static air temperature, deg C |
-| thrust | std_msgs/msg/Float64 | geometry_msgs/msg/WrenchStamped (wrench.force.x) | N |
-| alpha | std_msgs/msg/Float64 | - | rad |
+Inputs, default type first (then the others accepted), and the value read:
+
+- velocity: std_msgs/msg/Float64; geometry_msgs/msg/TwistStamped, geometry_msgs/msg/Vector3Stamped,
+  nav_msgs/msg/Odometry (the norm of the linear velocity), m/s.
+- altitude: std_msgs/msg/Float64; geometry_msgs/msg/PointStamped (z), sensor_msgs/msg/NavSatFix
+  (altitude), nav_msgs/msg/Odometry (pose.pose.position.z), m.
+- density: std_msgs/msg/Float64, kg/m^3.
+- pressure: sensor_msgs/msg/FluidPressure (``fluid_pressure``); std_msgs/msg/Float64, static Pa.
+- temperature: sensor_msgs/msg/Temperature (``temperature``); std_msgs/msg/Float64, static deg C.
+- thrust: std_msgs/msg/Float64; geometry_msgs/msg/WrenchStamped (wrench.force.x), N.
+- alpha: std_msgs/msg/Float64, rad.
 
 Stamped types are timed by ``header.stamp``; ``std_msgs/msg/Float64`` by the receive time (the
 node clock on arrival, sim time honoured; the log time in a replay).
@@ -91,9 +93,7 @@ def check_input_type(input_name: str, msgtype: str) -> None:
         "pkg/msg/Type" (or "pkg/Type").
     """
     if input_name not in INPUT_TYPES:
-        raise InputError(
-            f"unknown input {input_name!r}; the inputs are {list(INPUT_NAMES)}"
-        )
+        raise InputError(f"unknown input {input_name!r}; the inputs are {list(INPUT_NAMES)}")
     if _normalise(msgtype) not in INPUT_TYPES[input_name]:
         raise InputError(
             f"input {input_name!r} does not accept type {msgtype!r}; "

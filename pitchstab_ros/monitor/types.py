@@ -130,6 +130,10 @@ class Assessment:
     rho0: float = _NAN
     beta: float = _NAN
     alpha_amplitude: float = _NAN  # measured |alpha| amplitude, rad, when alpha is an input
+    # Forecast score (alpha measured): EWMA (weight 0.1) of |ln(measured / predicted)| amplitude
+    # at a lead of min(horizon, 1 s); NaN until a forecast has matured. Count of scored forecasts.
+    forecast_score: float = _NAN
+    forecast_scored: int = 0
 
     def coefficient_vector(self) -> list[float]:
         """Values in :data:`COEFFICIENT_LABELS` order."""

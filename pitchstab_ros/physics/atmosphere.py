@@ -3,7 +3,9 @@
 The standard atmosphere is written here in numpy (U.S. Standard Atmosphere, 1976, NOAA-S/T
 76-1562, Part 1: the seven layers of linear molecular-scale temperature in geopotential
 altitude up to 84.852 km, with the kinetic temperature below 86 km geometric corrected by the
-molecular-weight ratio of its Table 8). See the report/README for why not ``ambiance``/``fluids``.
+molecular-weight ratio of its Table 8). Why not a library: ``ambiance`` (ICAO 1993) stops at
+81 km and ``fluids.ATMOSPHERE_1976`` is scalar-only (about 30x slower on 1000 altitudes); this
+agrees with both to 2e-6 in density below 80 km at the speed of ``ambiance`` on arrays.
 """
 
 from __future__ import annotations
@@ -144,12 +146,15 @@ def fit_exponential_atmosphere(
     min_span: float = 200.0,
     reject: float = 3.5,
     max_iter: int = 10,
+    floor: float = 0.01,
 ):
     """Robust fit of (ρ0, β) in ρ = ρ0 e^{−βy} to (altitude, density) samples.
 
     Weighted linear least squares of ln ρ = ln ρ0 − βy; samples whose log residual exceeds
     ``reject`` robust standard deviations (1.4826 × median absolute deviation) are rejected and
-    the fit repeated until the inlier set stops changing.
+    the fit repeated until the inlier set stops changing. Residuals below ``floor`` (in ln ρ,
+    i.e. 1 % by default) are never rejected, so the curvature of a real atmosphere over a long
+    span does not thin the data.
 
     Parameters
     ----------
@@ -165,6 +170,8 @@ def fit_exponential_atmosphere(
         Outlier threshold in robust standard deviations (default 3.5).
     max_iter : int
         Most reweighting rounds (default 10).
+    floor : float
+        Log residual that is never an outlier (default 0.01).
 
     Returns
     -------
@@ -189,6 +196,7 @@ def fit_exponential_atmosphere(
     w = np.broadcast_to(w, y.shape)
     min_span = _checks.scalar("min_span", min_span, "m")
     _checks.positive("reject", reject)
+    floor = _checks.scalar("floor", floor)
     logr = np.log(rho)
     inl = w > 0.0
     for _ in range(max(1, int(max_iter))):
@@ -206,9 +214,9 @@ def fit_exponential_atmosphere(
         lm = float(np.sum(ww * logr[inl]) / np.sum(ww))
         slope = float(np.sum(ww * dy * (logr[inl] - lm)) / np.sum(ww * dy * dy))
         resid = logr - (lm + slope * (y - ym))
-        scale = 1.4826 * float(np.median(np.abs(resid[inl] - np.median(resid[inl]))))
-        scale = max(scale, 1e-9)
-        new = (w > 0.0) & (np.abs(resid) <= reject * scale)
+        med = float(np.median(resid[inl]))
+        scale = 1.4826 * float(np.median(np.abs(resid[inl] - med)))
+        new = (w > 0.0) & (np.abs(resid - med) <= max(reject * scale, floor))
         if np.array_equal(new, inl):
             break
         inl = new

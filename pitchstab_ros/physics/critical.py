@@ -71,6 +71,9 @@ def sonin_polynomial(X: ArrayLike, k1: float, k2: float, k3: float):
     ' is d/dY; B = 2k1 e^{−Y}, C = k2 e^{−Y} + k3 e^{−2Y}.
     """
     X = _checks.positive("X", X, "(X = exp(beta*y))")
+    k1 = _checks.scalar("k1", k1)
+    k2 = _checks.scalar("k2", k2)
+    k3 = _checks.scalar("k3", k3)
     return _checks.out(-k2 * X**2 + (4.0 * k1 * k2 - 2.0 * k3) * X + 4.0 * k1 * k3)
 
 

@@ -291,8 +291,12 @@ def fmt_seconds(x: float) -> str:
 
 
 def fmt_time(t: float, source: str) -> str:
-    """A watcher time: ``t=123.4 s`` in sim time, local ``HH:MM:SS`` in wall time."""
-    if source == "sim":
+    """A watcher time: ``t=123.4 s`` in sim time, local ``HH:MM:SS`` in wall time.
+
+    A time below 1e8 s (before 1973 as Unix time) is taken as sim time whatever ``source`` says:
+    the monitor's own ``t`` key is on its clock, sim time when it runs with ``use_sim_time``.
+    """
+    if source == "sim" or t < 1e8:
         return f"t={t:8.2f} s"
     return time.strftime("%H:%M:%S", time.localtime(t))
 
@@ -340,10 +344,28 @@ def format_status(state: WatchState) -> str:
     return "\n".join(lines)
 
 
-def render(state: WatchState, progress: RenderableType | None = None, log_rows: int = 8) -> Group:
+def render(
+    state: WatchState,
+    progress: RenderableType | None = None,
+    log_rows: int = 8,
+    height: int | None = None,
+) -> Group:
     """The live console for ``state`` (rich): level and sentence, flight state, forecast, inputs,
-    the last ``log_rows`` warnings, and an optional ``progress`` renderable at the bottom."""
+    the last ``log_rows`` warnings, and an optional ``progress`` renderable at the bottom.
+
+    With ``height`` (terminal lines) the warnings log shrinks, then the inputs panel goes, so the
+    whole frame (and the progress bar) stays on screen.
+    """
     s = state.current_status
+    n_inputs = sum(1 for n in state.diagnostics if not n.endswith(": stability"))
+    show_inputs = n_inputs > 0
+    if height is not None:
+        avail = height - (4 + 9 + 3 + (1 if progress is not None else 0))  # fixed parts
+        if show_inputs and avail - (2 + n_inputs) >= 3:
+            avail -= 2 + n_inputs
+        else:
+            show_inputs = False
+        log_rows = max(1, min(log_rows, avail))
     if s is None:
         head = Text(f"waiting for /{state.monitor.lstrip('/')}/warning …", style="dim")
         title = Text(state.monitor)
@@ -408,7 +430,7 @@ def render(state: WatchState, progress: RenderableType | None = None, log_rows: 
             Text.assemble(e.reason or "-", ("  " + e.message, "dim")),
         )
     parts: list[RenderableType] = [header, top]
-    if state.diagnostics:
+    if show_inputs:
         parts.append(Panel(inputs, title="inputs (/diagnostics)", title_align="left"))
     parts.append(Panel(log, title=f"warnings ({len(state.timeline)})", title_align="left"))
     if progress is not None:
@@ -659,7 +681,7 @@ def run_live(watch: WatchNode, executor: Any, console: Console, plain: bool, per
     with Live(console=console, refresh_per_second=4, transient=False) as live:
         while True:
             with watch.lock:
-                live.update(render(watch.state))
+                live.update(render(watch.state, height=console.height))
             time.sleep(0.25)
 
 

@@ -1,1 +1,14 @@
-"""sim."""
+"""The simulator: the nonlinear Eqs (1)-(3) with gravity, scenarios, sensors, sample bags.
+
+Pure core (numpy/scipy, no ROS):
+
+- :mod:`.dynamics` — the equations of motion, atmospheres, thrust laws, :func:`simulate`;
+- :mod:`.sensors` — per-signal sample rates and seeded Gaussian noise;
+- :mod:`.scenario` — ``config/scenarios/*.yaml``: load and validate;
+- :mod:`.timeline` — what is published in which order, and recording (``pitchstab_ros.bag``);
+- :mod:`.analysis` — truth and theory facts of a flight (for ``bags/README.md``);
+- :mod:`.make_bags` — ``python -m pitchstab_ros.sim.make_bags`` regenerates ``bags/``.
+
+Shell: :mod:`.node` (``pitchstab_sim``), with the rclpy node in :mod:`.publisher` (imported only
+when publishing, so ``--record --no-publish`` never loads rclpy).
+"""

@@ -101,7 +101,10 @@ class StandardAtmosphere:
     altitude_range: tuple[float, float] = (Y_MIN_STANDARD + 1.0, Y_MAX_STANDARD - 1.0)
 
     def density(self, y: ArrayLike) -> FloatArray:
-        return np.asarray(standard_atmosphere(np.asarray(y, dtype=float))[2], dtype=float)
+        # Clipped to the table's range: the integrator tries steps past the range end before
+        # its terminal event stops the flight exactly there.
+        y = np.clip(np.asarray(y, dtype=float), Y_MIN_STANDARD, Y_MAX_STANDARD)
+        return np.asarray(standard_atmosphere(y)[2], dtype=float)
 
     def density_gradient(self, y: ArrayLike) -> FloatArray:
         y = np.asarray(y, dtype=float)
@@ -417,8 +420,9 @@ class TrajectorySamples:
 @dataclass
 class Trajectory:
     """A dense solution of Eqs (1)-(3), piecewise over integration segments (split at kicks and
-    thrust-table times). Right-continuous at a kick. ``t_end`` (s) is where it stopped
-    (``duration``, or earlier at ground impact / stall, see ``stop_reason``).
+    thrust-table times). Right-continuous at a kick. ``t_end`` (s) is where it stopped;
+    ``stop_reason`` says why: ``duration``, ``altitude`` (the stop altitude, by default the
+    ground), ``low_speed``, ``alpha_limit`` or ``atmosphere_top``.
     """
 
     model: FlightModel
@@ -557,7 +561,7 @@ def simulate(
     # Terminal events, each crossing zero downwards: the reason is the name.
     limits = {
         "low_speed": lambda t, s: s[0] - min_speed,
-        "ground": lambda t, s: s[4] - y_lo,
+        "altitude": lambda t, s: s[4] - y_lo,
         "atmosphere_top": lambda t, s: y_hi - s[4],
         "alpha_limit": lambda t, s: (math.inf if max_alpha is None else max_alpha) - abs(s[2]),
     }

@@ -26,6 +26,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from pitchstab_ros.bag import BagError
+
 from .scenario import ScenarioError, load_scenario, scenario_names
 from .timeline import Recorder, Step, build_steps, record_steps
 
@@ -52,8 +54,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--max-step-rate",
         type=float,
-        default=1000.0,
-        help="most clock steps published per wall second (default 1000)",
+        default=500.0,
+        help="most clock steps (sim times) published per wall second, in every pacing mode "
+        "(default 500: about 5x real time for 100 Hz truth; raise it for fast subscribers)",
     )
     p.add_argument("--record", metavar="DIR", help="write a rosbag2 bag of what is published")
     p.add_argument("--overwrite", action="store_true", help="replace an existing bag at DIR")
@@ -63,7 +66,8 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         metavar="N",
-        help="wait until velocity and /clock have N subscribers before starting (default 0)",
+        help="wait until velocity and /clock each have N matched subscriptions before the "
+        "first sample (default 0: start at once; a monitor with use_sim_time has both)",
     )
     p.add_argument(
         "--wait-timeout",
@@ -138,7 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 overwrite=args.overwrite,
                 custom_data=custom,
             )
-        except (OSError, ValueError) as exc:
+        except (BagError, OSError, ValueError) as exc:
             return _fail(f"recording {args.record}: {exc}", 1)
         print(f"pitchstab_sim: {scenario.name}: {len(steps)} steps, {traj.t_end:.2f} s -> {out}")
         return 0
@@ -165,14 +169,17 @@ def _run_ros(
     try:
         node = SimNode(args, scenario_name, steps, keys, start_ns)
         if args.record:
-            recorder = Recorder(
-                args.record,
-                keys,
-                names=node.topic_names,
-                start_ns=start_ns,
-                overwrite=args.overwrite,
-                custom_data=custom,
-            )
+            try:
+                recorder = Recorder(
+                    args.record,
+                    keys,
+                    names=node.topic_names,
+                    start_ns=start_ns,
+                    overwrite=args.overwrite,
+                    custom_data=custom,
+                )
+            except (BagError, OSError) as exc:
+                return _fail(f"recording {args.record}: {exc}", 1)
             node.recorder = recorder
         rclpy.spin_until_future_complete(node, node.done)
     except (KeyboardInterrupt, ExternalShutdownException):

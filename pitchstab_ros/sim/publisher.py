@@ -83,8 +83,14 @@ class SimNode(Node):
         )
         dur = steps[-1].t_ns * 1e-9 if steps else 0.0
         self.get_logger().info(
-            f"scenario {scenario_name}: {len(steps)} steps, {dur:.2f} s of flight, {pace}"
+            f"scenario {scenario_name}: {len(steps)} steps, {dur:.2f} s of flight, {pace}, "
+            f"at most {self.max_step_rate:g} steps/s"
         )
+        if self.wait_n > 0:
+            self.get_logger().info(
+                f"waiting for {self.wait_n} subscriber(s) on {self.pubs['velocity'].topic_name} "
+                f"and {self.pubs['clock'].topic_name}"
+            )
         self.timer = self.create_timer(
             self.TICK_S, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )

@@ -200,7 +200,10 @@ def scenario_from_mapping(
     # Vehicle: a shipped file by name, or inline.
     v = r.get(data, "vehicle")
     if isinstance(v, str):
-        vehicle_name, vehicle = load_vehicle_file(v)
+        try:
+            vehicle_name, vehicle = load_vehicle_file(v)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where}: vehicle: {exc}") from None
     elif isinstance(v, Mapping):
         vehicle_name, vehicle = _vehicle(r, v, "vehicle", default_name=sc_name)
     else:
@@ -348,7 +351,12 @@ def scenario_from_mapping(
                 f"initial.altitude0 {initial.altitude0!r} m is below stop.altitude "
                 f"{stop_altitude!r} m"
             )
-        float(atmosphere.density(initial.altitude0))
+        lo, hi = atmosphere.altitude_range
+        if not lo <= initial.altitude0 <= hi:
+            raise SimulationError(
+                f"initial.altitude0 {initial.altitude0!r} m is outside the {model_name} "
+                f"atmosphere's range [{lo:g}, {hi:g}] m"
+            )
     except (SimulationError, ValueError) as exc:
         raise ScenarioError(f"{where}: {exc}") from None
 

@@ -77,7 +77,9 @@ def assert_same(ours: object, theirs: object, path: str = "msg") -> None:
     if isinstance(ours, (np.ndarray, list, tuple)):
         theirs_seq = list(theirs) if not isinstance(theirs, np.ndarray) else theirs.tolist()
         ours_seq = ours.tolist() if isinstance(ours, np.ndarray) else list(ours)
-        assert len(ours_seq) == len(theirs_seq), f"{path}: length {len(ours_seq)} != {len(theirs_seq)}"
+        assert len(ours_seq) == len(theirs_seq), (
+            f"{path}: length {len(ours_seq)} != {len(theirs_seq)}"
+        )
         for i, (a, b) in enumerate(zip(ours_seq, theirs_seq, strict=True)):
             assert_same(a, b, f"{path}[{i}]")
         return

@@ -48,7 +48,9 @@ def _yaml_counts(bag: Path) -> dict[str, int] | None:
     if not meta.exists():
         return None
     info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-    return {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    return {
+        t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
+    }
 
 
 def _is_service_event(topic: str) -> bool:
@@ -65,7 +67,9 @@ def test_topic_bag_opens_lists_topics_and_yields_counts(rel: str) -> None:
     for t in src.topics:
         assert t.message_count == counts[t.name], t.name
         # normalised pkg/msg/Type (test_bag_for_seek stores the old "test_msgs/BasicTypes")
-        assert t.msgtype == schema_types[t.name].replace("test_msgs/BasicTypes", "test_msgs/msg/BasicTypes")
+        assert t.msgtype == schema_types[t.name].replace(
+            "test_msgs/BasicTypes", "test_msgs/msg/BasicTypes"
+        )
         assert t.msgtype.count("/") == 2, t.msgtype
     yaml_counts = _yaml_counts(bag)
     if yaml_counts is not None:
@@ -106,6 +110,7 @@ def test_decoded_values_equal_mcap_ros2(rel: str) -> None:
     theirs.sort(key=lambda x: x[0])
     ours = list(open_bag(bag).messages())
     assert len(ours) == len(theirs) > 0 or rel.endswith("only_services.mcap")
+
     # equal log times may be ordered differently between files; compare per (time, topic) key
     def key(t: int, topic: str) -> tuple[int, str]:
         return (t, topic)
@@ -156,7 +161,7 @@ def test_split_bag_yields_6074_messages_in_time_order() -> None:
     assert len(msgs) == 6074
     assert [m.log_time_ns for m in msgs] == sorted(m.log_time_ns for m in msgs)
     # messages of several files interleave in time: the merge is across files
-    assert len(src._files) == 5  # noqa: SLF001
+    assert len(src._files) == 5
     assert all(m.msg.data.startswith("Hello, world!") for m in msgs)
 
 
@@ -183,3 +188,21 @@ def test_topic_filter_and_raw_mode() -> None:
 def test_raw_mode_includes_undecodable_topics() -> None:
     src = open_bag(interop("bag_with_topics_and_service_events"))
     assert sum(1 for _ in src.messages(decode=False)) == 10
+
+
+def test_raw_messages_and_decoder_agree_with_messages() -> None:
+    src = open_bag(interop("wbag"))
+    decoded = list(src.messages())
+    raw = list(src.raw_messages())
+    assert [(m.log_time_ns, m.topic, bytes(m.data)) for m in decoded] == [
+        (t, topic, bytes(d)) for t, topic, d in raw
+    ]
+    dec = src.decoder("AAA")
+    assert [dec(d).data for t, topic, d in raw if topic == "AAA"] == [
+        m.msg.data for m in decoded if m.topic == "AAA"
+    ]
+    events = open_bag(interop("bag_with_topics_and_service_events"))
+    with pytest.raises(BagError, match="2365"):
+        events.decoder("/test_service1/_service_event")
+    with pytest.raises(BagError, match="no topic"):
+        src.decoder("/nope")

@@ -42,8 +42,11 @@ def eq10_rhs(k1, k2, k3):
 
 
 def bounded_start(k1, k2, k3, alpha_E=1.0):
-    """(Y_top, α, α_Y) on the bounded solution of Eq 10 from its Frobenius series in s = e^{−Y}:
-    s α_ss + (1 − 2k1 s) α_s + (k2 + k3 s) α = 0 → (n+1)² a_{n+1} = (2k1 n − k2) a_n − k3 a_{n−1}."""
+    """(Y_top, α, α_Y) on the bounded solution of Eq 10, from its Frobenius series in s = e^{−Y}.
+
+    s α_ss + (1 − 2k1 s) α_s + (k2 + k3 s) α = 0, so
+    (n+1)² a_{n+1} = (2k1 n − k2) a_n − k3 a_{n−1}.
+    """
     scale = max(abs(k1), abs(k2), math.sqrt(abs(k3)), 1.0)
     s = 1e-3 / scale
     a = [alpha_E, -k2 * alpha_E]

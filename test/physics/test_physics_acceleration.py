@@ -48,7 +48,7 @@ def test_coulomb_solution_solves_eq19(b0, c0, eta0):
 
 @pytest.mark.parametrize("A", [60.0, -60.0])
 def test_coulomb_solution_mpmath_path_agrees(A):
-    b0, c0, e0, lam0, eta0 = constant_acceleration_parameters(MISSILE, 400.0, 1.0, A)
+    b0, c0, _e0, _lam0, eta0 = constant_acceleration_parameters(MISSILE, 400.0, 1.0, A)
     u = _u_grid(A)[::20]
     fast = coulomb_solution(u, b0, c0, eta0)
     ref = coulomb_solution(u, b0, c0, eta0, method="mpmath")
@@ -68,14 +68,14 @@ def test_eq4_in_time_with_thrust_of_eq8_matches_coulomb(A):
         V = V0 + A * t
         T = v.mass * (A + mu0 * v.CD * V * V / v.reference_length)
         Tdot = 2 * v.mass * mu0 * v.CD * V * A / v.reference_length
-        assert T == pytest.approx(level_flight_thrust(v, V, rho0, A), rel=1e-13)
+        assert level_flight_thrust(v, V, rho0, A) == pytest.approx(T, rel=1e-13)
         b = b_coefficient(v, V, rho0, T)
         c = c_coefficient(v, V, rho0, T, A, 0.0, Tdot)
         return [s[1], -b * s[1] - c * s[0]]
 
     t = np.linspace(0.0, t_end, 300)
     sol = integrate(rhs, (0.0, t_end), [1.0, 0.0], t_eval=t)
-    b0, c0, e0, lam0, eta0 = constant_acceleration_parameters(v, V0, rho0, A)
+    b0, c0, _e0, lam0, eta0 = constant_acceleration_parameters(v, V0, rho0, A)
     assert lam0 is not None
     got = coulomb_solution((V0 + A * t) / V0, b0, c0, eta0)
     assert np.max(np.abs(got - sol.y[0])) < 1e-8 * np.max(np.abs(sol.y[0]))
@@ -100,7 +100,7 @@ def test_eq28_equals_coulomb_at_eta0_zero_and_differs_otherwise():
 
 def test_overdamped_has_no_lambda0_and_no_coulomb_solution():
     heavy_damping = Vehicle(100.0, 75.0, 0.0314, 0.2, 12.0, 0.3, -0.001, -40.0, -4000.0)
-    b0, c0, e0, lam0, eta0 = constant_acceleration_parameters(heavy_damping, 400.0, 1.0, 50.0)
+    b0, c0, _e0, lam0, eta0 = constant_acceleration_parameters(heavy_damping, 400.0, 1.0, 50.0)
     assert lam0 is None and eta0 is None
     assert c0 < b0 * b0 / 4
     with pytest.raises(ValueError, match="overdamped"):

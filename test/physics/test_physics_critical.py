@@ -61,7 +61,9 @@ def _sonin_energy_min(k1, k2, k3, Y_lo, Y_hi):
     fg = np.array([f(y) for y in grid])
     i = int(np.argmin(fg))
     res = optimize.minimize_scalar(
-        f, bounds=(grid[max(i - 2, 0)], grid[min(i + 2, grid.size - 1)]), method="bounded",
+        f,
+        bounds=(grid[max(i - 2, 0)], grid[min(i + 2, grid.size - 1)]),
+        method="bounded",
         options={"xatol": 1e-9},
     )
     return res.x, fg

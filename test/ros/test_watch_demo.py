@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import math
 import os
+import re
+import selectors
+import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pitchstab_ros.monitor.types import FORECAST_LABELS, Level
@@ -25,7 +29,11 @@ REPO = Path(__file__).resolve().parents[2]
 
 def _status(state: WatchState, level: int, reason: str, now: float, **values: str) -> None:
     state.on_warning(
-        level, "pitchstab_monitor: stability", f"{reason} sentence", {"reason": reason, **values}, now
+        level,
+        "pitchstab_monitor: stability",
+        f"{reason} sentence",
+        {"reason": reason, **values},
+        now,
     )
 
 
@@ -54,7 +62,7 @@ def test_timeline_records_each_raise_once_with_altitude():
 
 
 def test_vectors_are_read_by_label_not_position():
-    labels = list(reversed(FORECAST_LABELS)) + ["added_later"]
+    labels = [*reversed(FORECAST_LABELS), "added_later"]
     data = [float(i) for i in range(len(labels))]
     got = labelled(",".join(labels), data)
     assert got["critical_altitude_m"] == data[labels.index("critical_altitude_m")]
@@ -103,9 +111,9 @@ def test_watch_once_gets_the_latched_warning_as_a_late_joiner():
 
         # Only now the watcher starts: it must get the current state from the latched topics.
         t0 = time.monotonic()
+        cmd = [sys.executable, "-m", "pitchstab_ros.ros.watch", "--once", "--timeout", "20"]
         proc = subprocess.run(
-            [sys.executable, "-m", "pitchstab_ros.ros.watch", "--monitor", monitor, "--once"]
-            + ["--timeout", "20"],
+            [*cmd, "--monitor", monitor],
             capture_output=True,
             text=True,
             timeout=40,
@@ -125,3 +133,153 @@ def test_watch_once_gets_the_latched_warning_as_a_late_joiner():
     assert "reason: critical_altitude_ahead" in out
     assert "damped" not in out
     assert "critical altitude 31.23 km in 6.5 s" in out
+
+
+# -- pitchstab_demo end to end -----------------------------------------------------------------
+def _demo_cmd() -> list[str]:
+    script = Path(sys.executable).parent / "pitchstab_demo"
+    return [str(script)] if script.is_file() else [sys.executable, "-m", "pitchstab_ros.demo"]
+
+
+def _field(pattern: str, text: str) -> re.Match[str]:
+    m = re.search(pattern, text, re.MULTILINE)
+    assert m is not None, f"{pattern!r} not in:\n{text}"
+    return m
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_demo_runs_the_loop_over_dds_and_reports_the_warnings_and_the_onset(tmp_path):
+    out_dir = tmp_path / "out"
+    # reentry_probe (the default) at 5x: the simulator's step-rate cap makes it ~20 s of wall.
+    proc = subprocess.run(
+        [*_demo_cmd(), "reentry_probe", "--rate-factor", "5", "--out", str(out_dir)],
+        capture_output=True,
+        text=True,
+        timeout=150,
+        cwd=tmp_path,
+        env=os.environ.copy(),
+        check=False,
+    )
+    print(proc.stdout[-6000:], proc.stderr[-3000:])
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "Summary: reentry_probe" in out
+    # The warnings as raised, with sim time and altitude, WARN first and ERROR later.
+    warn = _field(r"^  first WARN: t=([\d.]+) s, alt ([\d.,]+) km, lead time ([\d.]+) s (\w+)", out)
+    err = _field(r"^  first ERROR: t=([\d.]+) s, alt ([\d.,]+) km, lead time ([\d.]+) s (\w+)", out)
+    assert re.search(r"^    t=\s*[\d.]+ s  alt\s+[\d.,]+ km  WARN ", out, re.MULTILINE)
+    assert re.search(r"^    t=\s*[\d.]+ s  alt\s+[\d.,]+ km  ERROR ", out, re.MULTILINE)
+    onset = _field(r"^  true α envelope starts to grow at t=([\d.]+) s, alt ([\d.,]+) km", out)
+    t_on, t_warn, t_err = float(onset[1]), float(warn[1]), float(err[1])
+    assert t_warn < t_err
+    assert warn[4] == "before", "the first WARN must come before the true envelope growth"
+    assert float(warn[3]) == pytest.approx(t_on - t_warn, abs=0.011)
+    assert float(err[3]) == pytest.approx(abs(t_on - t_err), abs=0.011)
+    # Altitudes descend with time in a re-entry.
+    assert float(warn[2].replace(",", "")) > float(onset[2].replace(",", ""))
+
+    # The onset is where the true envelope really turns: check it on the recorded truth/alpha
+    # independently of the demo's code (peaks a few seconds either side are larger).
+    from pitchstab_ros.bag.reader import open_bag
+    from pitchstab_ros.monitor.truth import envelope_peaks
+
+    bag = out_dir / "reentry_probe_bag"
+    src = open_bag(bag)
+    topic = next(t.name for t in src.topics if t.name.endswith("truth/alpha"))
+    msgs = list(src.messages([topic]))
+    t = np.array([m.log_time_ns * 1e-9 for m in msgs])
+    a = np.array([m.msg.data for m in msgs])
+    tp, ap = envelope_peaks(t, a)
+    at = np.interp([t_on - 5.0, t_on, t_on + 5.0], tp, ap)
+    assert at[0] > at[1] < at[2], at
+    assert ap.min() == pytest.approx(at[1], rel=0.01)
+
+    png = Path(_field(r"^  plot: (.+\.png)$", out)[1])
+    assert png.is_file()
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image
+
+    img = matplotlib.image.imread(png)
+    assert img.ndim == 3 and img.shape[0] > 400 and img.shape[1] > 600
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+@pytest.mark.ros
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the children")
+def test_demo_stops_its_children_on_ctrl_c(tmp_path):
+    proc = subprocess.Popen(
+        [*_demo_cmd(), "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        env=os.environ.copy(),
+    )
+    try:
+        # Wait (with a timeout) until the flight is under way: the monitor has sent a status.
+        sel = selectors.DefaultSelector()
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        seen, deadline = "", time.monotonic() + 60
+        while time.monotonic() < deadline and not re.search(r"^t=\s*[\d.]+ s ", seen, re.M):
+            if sel.select(timeout=1.0):
+                line = proc.stdout.readline()
+                if not line:
+                    break
+                seen += line
+        assert re.search(r"^t=\s*[\d.]+ s ", seen, re.M), seen + proc.stderr.read()
+        kids = _children(proc.pid)
+        assert len(kids) == 2, kids  # the simulator and the monitor
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    for k in kids:
+        assert not Path(f"/proc/{k}").exists(), f"child {k} still there"
+
+
+@pytest.mark.ros
+def test_demo_fails_with_a_one_line_reason_when_the_monitor_cannot_start(tmp_path):
+    import yaml
+
+    from pitchstab_ros import paths
+
+    scenario = yaml.safe_load(paths.scenario_file("reentry_probe").read_text())
+    vehicle = yaml.safe_load(paths.vehicle_file(scenario["vehicle"]).read_text())
+    vehicle = vehicle["/**"]["ros__parameters"]["vehicle"]
+    vehicle["mass"] = -300.0  # the monitor's parameter validation refuses it at start-up
+    scenario["vehicle"] = vehicle
+    bad = tmp_path / "bad_probe.yaml"
+    bad.write_text(yaml.safe_dump(scenario))
+    proc = subprocess.run(
+        [*_demo_cmd(), str(bad), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=90,
+        cwd=tmp_path,
+        env=os.environ.copy(),
+        check=False,
+    )
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    first = proc.stderr.splitlines()[0]
+    assert first.startswith("pitchstab_demo: the monitor node failed to start"), proc.stderr
+    assert "vehicle.mass" in first
+    assert not (tmp_path / "out" / "bad_probe.png").exists()

@@ -1,0 +1,306 @@
+"""A small MCAP writer for the hot path: chunked, indexed, with Statistics and CRCs.
+
+Why not ``mcap.writer.Writer``: it costs 6.6 us per message uncompressed and 10 us with zstd
+(rosbags' writer 4.2 us), more than the whole per-message budget of the replay
+(bench/bench_replay.py). This writer packs each message with one ``struct`` call into the chunk
+buffer (about 0.7 us per message). It writes exactly the records of the MCAP specification
+(https://mcap.dev/spec) that rosbag2's MCAP plugin writes: Header, Schema and Channel records in
+the data section, chunks with per-channel MessageIndex records, Metadata, DataEnd, and a summary
+section with the Schemas and Channels repeated, Statistics, ChunkIndex and MetadataIndex records,
+SummaryOffset records and a Footer with the summary CRC. The tests read its files back with the
+``mcap`` library (seeking and streaming readers, CRCs validated), rosbags and mcap_ros2.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from collections.abc import Mapping
+from typing import IO
+
+import lz4.frame
+import zstandard
+
+MAGIC = b"\x89MCAP0\r\n"
+
+OP_HEADER = 0x01
+OP_FOOTER = 0x02
+OP_SCHEMA = 0x03
+OP_CHANNEL = 0x04
+OP_MESSAGE = 0x05
+OP_CHUNK = 0x06
+OP_MESSAGE_INDEX = 0x07
+OP_CHUNK_INDEX = 0x08
+OP_STATISTICS = 0x0B
+OP_METADATA = 0x0C
+OP_METADATA_INDEX = 0x0D
+OP_SUMMARY_OFFSET = 0x0E
+OP_DATA_END = 0x0F
+
+_MSG = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish
+_REC = struct.Struct("<BQ")
+_U16 = struct.Struct("<H")
+_U32 = struct.Struct("<I")
+_U64 = struct.Struct("<Q")
+_TIME_MAX = 2**64 - 1
+
+
+def _str(s: str) -> bytes:
+    b = s.encode("utf-8")
+    return _U32.pack(len(b)) + b
+
+
+def _bytes(b: bytes) -> bytes:
+    return _U32.pack(len(b)) + b
+
+
+def _map(m: Mapping[str, str]) -> bytes:
+    body = b"".join(_str(k) + _str(v) for k, v in m.items())
+    return _U32.pack(len(body)) + body
+
+
+def _record(op: int, body: bytes) -> bytes:
+    return _REC.pack(op, len(body)) + body
+
+
+class McapFileWriter:
+    """Write an MCAP file to a binary stream (positioned at its start).
+
+    Parameters
+    ----------
+    stream
+        Writable binary file object.
+    profile, library
+        Header record fields (``"ros2"`` for rosbag2).
+    chunk_size
+        Uncompressed chunk size, bytes, before a chunk is closed.
+    compression
+        ``""``, ``"zstd"`` or ``"lz4"``.
+    """
+
+    def __init__(
+        self,
+        stream: IO[bytes],
+        *,
+        profile: str,
+        library: str,
+        chunk_size: int = 1 << 20,
+        compression: str = "zstd",
+    ) -> None:
+        if compression not in ("", "zstd", "lz4"):
+            raise ValueError(f"compression must be '', 'zstd' or 'lz4', got {compression!r}")
+        self._out = stream
+        self._pos = 0
+        self._chunk_size = max(int(chunk_size), 64)
+        self._compression = compression
+        self._zstd = zstandard.ZstdCompressor(level=3) if compression == "zstd" else None
+        self._schemas: list[bytes] = []  # records, for the summary
+        self._channels: list[bytes] = []
+        self._chunk_indexes: list[bytes] = []
+        self._metadata_indexes: list[bytes] = []
+        self._channel_counts: dict[int, int] = {}
+        self._n_schemas = 0
+        self._n_channels = 0
+        self._n_metadata = 0
+        self._n_chunks = 0
+        self._count = 0
+        self._t_min = _TIME_MAX
+        self._t_max = 0
+        self._new_chunk()
+        self._write(MAGIC)
+        self._write(_record(OP_HEADER, _str(profile) + _str(library)))
+
+    # -- low level ---------------------------------------------------------------------------
+    def _write(self, b: bytes | bytearray | memoryview) -> None:
+        self._out.write(b)
+        self._pos += len(b)
+
+    def _new_chunk(self) -> None:
+        self._buf = bytearray()
+        self._index: dict[int, list[int]] = {}  # channel -> [t0, off0, t1, off1, ...]
+        self._c_min = _TIME_MAX
+        self._c_max = 0
+
+    # -- records -----------------------------------------------------------------------------
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Write a Schema record; returns its id (1, 2, ...)."""
+        self._n_schemas += 1
+        sid = self._n_schemas
+        rec = _record(OP_SCHEMA, _U16.pack(sid) + _str(name) + _str(encoding) + _bytes(data))
+        self._schemas.append(rec)
+        self._write(rec)
+        return sid
+
+    def add_channel(
+        self, topic: str, message_encoding: str, schema_id: int, metadata: Mapping[str, str]
+    ) -> int:
+        """Write a Channel record; returns its id (1, 2, ...)."""
+        self._n_channels += 1
+        cid = self._n_channels
+        body = (
+            _U16.pack(cid)
+            + _U16.pack(schema_id)
+            + _str(topic)
+            + _str(message_encoding)
+            + _map(metadata)
+        )
+        rec = _record(OP_CHANNEL, body)
+        self._channels.append(rec)
+        self._channel_counts[cid] = 0
+        self._write(rec)
+        return cid
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes) -> None:
+        """Append a Message record (publish time = log time, sequence 0) to the open chunk."""
+        buf = self._buf
+        off = len(buf)
+        buf += _MSG.pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time, log_time)
+        buf += data
+        idx = self._index.get(channel_id)
+        if idx is None:
+            idx = self._index[channel_id] = []
+        idx.append(log_time)
+        idx.append(off)
+        if log_time < self._c_min:  # noqa: PLR1730 - hot path, min() is slower
+            self._c_min = log_time
+        if log_time > self._c_max:  # noqa: PLR1730 - hot path, min() is slower
+            self._c_max = log_time
+        self._channel_counts[channel_id] += 1
+        if len(buf) >= self._chunk_size:
+            self._flush_chunk()
+
+    def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
+        """Write a Metadata record (outside chunks) and remember its index entry."""
+        self._flush_chunk()
+        rec = _record(OP_METADATA, _str(name) + _map(metadata))
+        start = self._pos
+        self._write(rec)
+        self._n_metadata += 1
+        self._metadata_indexes.append(
+            _record(OP_METADATA_INDEX, _U64.pack(start) + _U64.pack(len(rec)) + _str(name))
+        )
+
+    def _flush_chunk(self) -> None:
+        buf = self._buf
+        if not buf:
+            return
+        records = bytes(buf)
+        crc = zlib.crc32(records)
+        if self._compression == "zstd":
+            assert self._zstd is not None
+            payload = self._zstd.compress(records)
+        elif self._compression == "lz4":
+            payload = lz4.frame.compress(records)
+        else:
+            payload = records
+        n_in_chunk = sum(len(v) // 2 for v in self._index.values())
+        self._count += n_in_chunk
+        self._t_min = min(self._t_min, self._c_min)
+        self._t_max = max(self._t_max, self._c_max)
+        head = (
+            _U64.pack(self._c_min)
+            + _U64.pack(self._c_max)
+            + _U64.pack(len(records))
+            + _U32.pack(crc)
+            + _str(self._compression)
+            + _U64.pack(len(payload))
+        )
+        chunk_start = self._pos
+        self._write(_REC.pack(OP_CHUNK, len(head) + len(payload)))
+        self._write(head)
+        self._write(payload)
+        chunk_len = self._pos - chunk_start
+        offsets = []
+        index_start = self._pos
+        for cid in sorted(self._index):
+            flat = self._index[cid]
+            entries = struct.pack(f"<{len(flat)}Q", *flat)
+            offsets.append((cid, self._pos))
+            self._write(_record(OP_MESSAGE_INDEX, _U16.pack(cid) + _bytes(entries)))
+        index_len = self._pos - index_start
+        off_map = b"".join(_U16.pack(c) + _U64.pack(o) for c, o in offsets)
+        self._chunk_indexes.append(
+            _record(
+                OP_CHUNK_INDEX,
+                _U64.pack(self._c_min)
+                + _U64.pack(self._c_max)
+                + _U64.pack(chunk_start)
+                + _U64.pack(chunk_len)
+                + _U32.pack(len(off_map))
+                + off_map
+                + _U64.pack(index_len)
+                + _str(self._compression)
+                + _U64.pack(len(payload))
+                + _U64.pack(len(records)),
+            )
+        )
+        self._n_chunks += 1
+        self._new_chunk()
+
+    # -- finishing ---------------------------------------------------------------------------
+    def finish(self) -> None:
+        """Close the last chunk, write DataEnd, the summary section and the footer."""
+        self._flush_chunk()
+        self._write(_record(OP_DATA_END, _U32.pack(0)))
+        summary_start = self._pos
+        summary = bytearray()
+        groups: list[tuple[int, int, int]] = []
+
+        def group(op: int, records: list[bytes]) -> None:
+            if not records:
+                return
+            start = summary_start + len(summary)
+            for r in records:
+                summary.extend(r)
+            groups.append((op, start, summary_start + len(summary) - start))
+
+        counts = b"".join(_U16.pack(c) + _U64.pack(n) for c, n in self._channel_counts.items())
+        stats = _record(
+            OP_STATISTICS,
+            _U64.pack(self._count)
+            + _U16.pack(self._n_schemas)
+            + _U32.pack(self._n_channels)
+            + _U32.pack(0)  # attachments
+            + _U32.pack(self._n_metadata)
+            + _U32.pack(self._n_chunks)
+            + _U64.pack(self._t_min if self._count else 0)
+            + _U64.pack(self._t_max if self._count else 0)
+            + _U32.pack(len(counts))
+            + counts,
+        )
+        group(OP_SCHEMA, self._schemas)
+        group(OP_CHANNEL, self._channels)
+        group(OP_STATISTICS, [stats])
+        group(OP_CHUNK_INDEX, self._chunk_indexes)
+        group(OP_METADATA_INDEX, self._metadata_indexes)
+        summary_offset_start = summary_start + len(summary)
+        for op, start, length in groups:
+            summary.extend(
+                _record(OP_SUMMARY_OFFSET, bytes([op]) + _U64.pack(start) + _U64.pack(length))
+            )
+        footer_head = (
+            _REC.pack(OP_FOOTER, 20) + _U64.pack(summary_start) + _U64.pack(summary_offset_start)
+        )
+        crc = zlib.crc32(footer_head, zlib.crc32(summary))
+        self._write(summary)
+        self._write(footer_head + _U32.pack(crc))
+        self._write(MAGIC)
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far (including the open chunk)."""
+        return sum(self._channel_counts.values())
+
+    def channel_count(self, channel_id: int) -> int:
+        """Messages written so far on a channel."""
+        return self._channel_counts[channel_id]
+
+    @property
+    def time_range(self) -> tuple[int, int] | None:
+        """(first, last) log time written so far, ns; None before the first message."""
+        if not self.message_count:
+            return None
+        lo, hi = self._t_min, self._t_max
+        if self._buf:
+            lo, hi = min(lo, self._c_min), max(hi, self._c_max)
+        return lo, hi

@@ -1,0 +1,311 @@
+"""What a replay found: the trace of assessments, the summary, its text forms.
+
+The :class:`Trace` keeps one row per forecast tick (arrays of floats) and the changes of level or
+reason; :func:`summarize` turns it into a :class:`Summary` (plain data: picklable for the worker
+processes, JSON for ``summary.json``), printed by :func:`format_summary` (one bag) or
+:func:`one_line` (many bags).
+"""
+
+from __future__ import annotations
+
+import math
+from array import array
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from pitchstab_ros.monitor import Assessment, Level
+
+TRACE_FIELDS: tuple[str, ...] = (
+    "t",
+    "now",
+    "level",
+    "b",
+    "c",
+    "c_dot",
+    "damping_ratio",
+    "effective_damping_ratio",
+    "envelope_rate",
+    "sonin_indicator",
+    "critical_altitude_m",
+    "critical_altitude_paper_m",
+    "critical_altitude_allen_m",
+    "time_to_critical_s",
+    "envelope_ratio_at_horizon",
+    "altitude",
+    "V",
+    "rho",
+    "T",
+    "climb_rate",
+)
+
+
+@dataclass(frozen=True)
+class Event:
+    """A change of warning level or reason at tick time ``t`` (s) and ``altitude`` (m)."""
+
+    t: float
+    altitude: float
+    level: str
+    reason: str
+    message: str
+    regime: str
+
+
+class Trace:
+    """Assessments in tick order, as columns (``cols[name]`` arrays) plus the events."""
+
+    def __init__(self) -> None:
+        self.cols: dict[str, array[float]] = {k: array("d") for k in TRACE_FIELDS}
+        self.regimes: list[str] = []
+        self.events: list[Event] = []
+        self._last: tuple[Level, str] | None = None
+
+    def __len__(self) -> int:
+        return len(self.regimes)
+
+    def add(self, a: Assessment, now: float) -> None:
+        """Record ``a``, computed when the bag clock read ``now`` s."""
+        cols = self.cols
+        for k in TRACE_FIELDS:
+            if k == "now":
+                cols[k].append(now)
+            elif k == "level":
+                cols[k].append(float(int(a.level)))
+            else:
+                cols[k].append(float(getattr(a, k)))
+        self.regimes.append(a.regime.value)
+        key = (a.level, a.reason)
+        if key != self._last:
+            self._last = key
+            self.events.append(
+                Event(a.t, float(a.altitude), a.level.name, a.reason, a.message, a.regime.value)
+            )
+
+
+@dataclass
+class Summary:
+    """The result of one replay (plain data)."""
+
+    bag: str
+    output: str | None = None
+    report: str | None = None
+    start_s: float = math.nan
+    end_s: float = math.nan
+    messages_read: int = 0
+    ticks: int = 0
+    inputs: list[dict[str, Any]] = field(default_factory=list)
+    levels: dict[str, int] = field(default_factory=dict)
+    max_level: str = "OK"
+    regimes: list[dict[str, Any]] = field(default_factory=list)
+    warnings: list[dict[str, Any]] = field(default_factory=list)
+    first_error: dict[str, Any] | None = None
+    first_warning: dict[str, Any] | None = None
+    critical_altitude: dict[str, Any] = field(default_factory=dict)
+    damage: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    undecodable: dict[str, str] = field(default_factory=dict)
+    interrupted: bool = False
+    monitor: dict[str, int] = field(default_factory=dict)
+    elapsed_s: float = math.nan
+    t0: float = math.nan  # time of the first tick (the stamps' clock), s; texts count from it
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-safe dict (NaN and inf as None)."""
+        return _json_safe(asdict(self))
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    return x
+
+
+def _finite(x: float) -> bool:
+    return isinstance(x, float) and math.isfinite(x)
+
+
+def summarize(trace: Trace, summary: Summary) -> Summary:
+    """Fill ``summary`` (bag, inputs, counts already set) from the trace."""
+    n = len(trace)
+    summary.ticks = n
+    cols = trace.cols
+    summary.t0 = cols["t"][0] if n else math.nan
+    levels = [Level(int(v)) for v in cols["level"]]
+    summary.levels = {lv.name: sum(1 for x in levels if x is lv) for lv in Level}
+    nonstale = [lv for lv in levels if lv is not Level.STALE]
+    summary.max_level = max(nonstale).name if nonstale else ("STALE" if levels else "none")
+
+    # regimes: spans of one regime
+    regimes: list[dict[str, Any]] = []
+    for i, r in enumerate(trace.regimes):
+        if regimes and regimes[-1]["regime"] == r:
+            regimes[-1]["t_end"] = cols["t"][i]
+            regimes[-1]["altitude_end"] = cols["altitude"][i]
+            regimes[-1]["ticks"] += 1
+        else:
+            regimes.append(
+                {
+                    "regime": r,
+                    "t_start": cols["t"][i],
+                    "t_end": cols["t"][i],
+                    "altitude_start": cols["altitude"][i],
+                    "altitude_end": cols["altitude"][i],
+                    "ticks": 1,
+                }
+            )
+    summary.regimes = regimes
+    summary.warnings = [asdict(e) for e in trace.events]
+    summary.first_error = next((asdict(e) for e in trace.events if e.level == "ERROR"), None)
+    summary.first_warning = next(
+        (asdict(e) for e in trace.events if e.level in ("WARN", "ERROR")), None
+    )
+
+    crit = [
+        (cols["t"][i], cols["critical_altitude_m"][i], cols["altitude"][i])
+        for i in range(n)
+        if _finite(cols["critical_altitude_m"][i])
+    ]
+    ca: dict[str, Any] = {"ticks_with_forecast": len(crit)}
+    if crit:
+        values = sorted(c[1] for c in crit)
+        ca["first"] = {"t": crit[0][0], "value_m": crit[0][1], "altitude_m": crit[0][2]}
+        ca["last"] = {"t": crit[-1][0], "value_m": crit[-1][1], "altitude_m": crit[-1][2]}
+        ca["min_m"] = values[0]
+        ca["max_m"] = values[-1]
+        ca["median_m"] = values[len(values) // 2]
+        for key in ("critical_altitude_paper_m", "critical_altitude_allen_m"):
+            last = next((cols[key][i] for i in range(n - 1, -1, -1) if _finite(cols[key][i])), None)
+            ca[f"last_{key.removeprefix('critical_altitude_')}"] = last
+        fw = summary.first_warning
+        if fw is not None:
+            at = next((c for c in crit if c[0] >= fw["t"]), None)
+            if at is not None:
+                ca["at_first_warning_m"] = at[1]
+    summary.critical_altitude = ca
+    return summary
+
+
+def _km(x: float | None) -> str:
+    if x is None or not _finite(float(x)):
+        return "n/a"
+    return f"{x / 1000.0:.2f} km"
+
+
+def _t(x: float | None) -> str:
+    if x is None or not _finite(float(x)):
+        return "n/a"
+    return f"{x:.2f} s"
+
+
+def format_summary(s: Summary) -> str:
+    """The full text summary of one replay (times from the first tick, ``t0``)."""
+    t0 = s.t0 if _finite(s.t0) else 0.0
+
+    def rt(x: float | None) -> str:
+        return "n/a" if x is None or not _finite(float(x)) else f"{x - t0:+.2f} s"
+
+    lines = [f"pitchstab_replay: {s.bag}"]
+    if s.interrupted:
+        lines.append("  INTERRUPTED: the results below cover the part replayed")
+    span = (
+        f"{_t(s.end_s - s.start_s)} of bag time"
+        if _finite(s.start_s) and _finite(s.end_s)
+        else "empty bag"
+    )
+    lines.append(f"  {span}; {s.messages_read} input messages; {s.ticks} forecast ticks")
+    if _finite(s.t0):
+        lines.append(f"  times below from the first tick, t0 = {s.t0:.3f} s (message stamps)")
+    for inp in s.inputs:
+        rej = inp.get("rejected") or {}
+        rej_txt = (
+            ", rejected " + ", ".join(f"{k} {v}" for k, v in sorted(rej.items())) if rej else ""
+        )
+        lines.append(
+            f"  input {inp['name']:<11} <- {inp['topic']} ({inp['msgtype']}, by {inp['how']}): "
+            f"{inp.get('accepted', 0)} accepted{rej_txt}"
+        )
+    if s.undecodable:
+        for topic, why in s.undecodable.items():
+            lines.append(f"  not decodable: {topic}: {why}")
+    lv = ", ".join(f"{k} {v}" for k, v in s.levels.items() if v)
+    lines.append(f"  levels: {lv or 'no assessment'}; highest (not counting STALE) {s.max_level}")
+    if s.regimes:
+        lines.append("  regimes:")
+        for r in s.regimes:
+            lines.append(
+                f"    {r['regime']:<22} {rt(r['t_start'])} .. {rt(r['t_end'])}  "
+                f"altitude {_km(r['altitude_start'])} -> {_km(r['altitude_end'])}"
+            )
+    if s.warnings:
+        lines.append("  warnings (every change of level or reason):")
+        for w in s.warnings:
+            lines.append(
+                f"    t={rt(w['t']):>10}  y={_km(w['altitude']):>10}  {w['level']:<5} "
+                f"{w['reason']}: {w['message']}"
+            )
+    ca = s.critical_altitude
+    if ca.get("ticks_with_forecast"):
+        lines.append(
+            f"  critical altitude forecast: first {_km(ca['first']['value_m'])} "
+            f"(t={rt(ca['first']['t'])}), last {_km(ca['last']['value_m'])} "
+            f"(t={rt(ca['last']['t'])}), range {_km(ca['min_m'])} .. {_km(ca['max_m'])}"
+            + (
+                f", at the first warning {_km(ca['at_first_warning_m'])}"
+                if "at_first_warning_m" in ca
+                else ""
+            )
+        )
+        lines.append(
+            f"    paper's form (last) {_km(ca.get('last_paper_m'))}; "
+            f"Allen's (last) {_km(ca.get('last_allen_m'))}"
+        )
+    else:
+        lines.append("  critical altitude forecast: none")
+    fe = s.first_error
+    if fe is not None:
+        lines.append(
+            f"  FIRST ERROR at t={rt(fe['t'])}, altitude {_km(fe['altitude'])}: "
+            f"{fe['reason']}: {fe['message']}"
+        )
+    else:
+        lines.append("  no ERROR")
+    for d in s.damage:
+        lines.append(f"  damage: {d}")
+    for note in s.notes:
+        lines.append(f"  note: {note}")
+    if s.output:
+        lines.append(f"  output bag: {s.output}")
+    if s.report:
+        lines.append(f"  report: {s.report}")
+    return "\n".join(lines)
+
+
+def one_line(s: Summary) -> str:
+    """One line per bag: highest level, first ERROR, critical altitude, output."""
+    t0 = s.t0 if _finite(s.t0) else 0.0
+
+    def _t(x: float) -> str:
+        return f"{x - t0:+.2f} s"
+
+    parts = [f"{s.bag}: {s.max_level}"]
+    if s.interrupted:
+        parts.append("INTERRUPTED")
+    parts.append(f"{s.ticks} ticks")
+    if s.first_error:
+        fe = s.first_error
+        parts.append(f"first ERROR t={_t(fe['t'])} y={_km(fe['altitude'])} ({fe['reason']})")
+    elif s.first_warning:
+        fw = s.first_warning
+        parts.append(f"first WARN t={_t(fw['t'])} y={_km(fw['altitude'])} ({fw['reason']})")
+    ca = s.critical_altitude
+    if ca.get("ticks_with_forecast"):
+        parts.append(f"critical altitude {_km(ca['last']['value_m'])}")
+    if s.damage:
+        parts.append(f"{len(s.damage)} damage report(s)")
+    if s.output:
+        parts.append(f"-> {s.output}")
+    return " | ".join(parts)

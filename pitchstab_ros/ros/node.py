@@ -1,0 +1,431 @@
+"""``pitchstab_monitor``: the live pitch-stability monitor node (the rclpy shell of the monitor).
+
+Subscribes the telemetry inputs, feeds them to :class:`pitchstab_ros.monitor.Monitor` and
+publishes its assessments, to the interface of DESIGN.md:
+
+- inputs ``velocity``, ``altitude``, ``density``, ``pressure``, ``temperature``, ``thrust``,
+  ``alpha`` (relative names, remappable), sensor-data QoS overridable by ``qos_overrides``, the
+  message type of each chosen by the read-only parameter ``inputs.<name>.type``;
+- outputs ``~/warning`` (latched DiagnosticStatus), ``~/coefficients``, ``~/forecast``,
+  ``~/envelope``, and ``/diagnostics`` at 1 Hz of the node clock (a status per input, the
+  stability status, and the node's own status);
+- every parameter of :data:`pitchstab_ros.monitor.PARAMETERS`, validated as a whole by the
+  set-parameters callback (a rejected set keeps the old values and says why; an accepted one
+  takes effect at once).
+
+Stamped inputs are timed by ``header.stamp``, ``std_msgs/Float64`` by the node clock on arrival
+(sim time when ``use_sim_time`` is true). No callback lets an exception into the executor: bad
+data is judged and counted by the monitor, anything else is logged and counted in the node's
+diagnostics status.
+
+Executor: ``rclpy.experimental.EventsExecutor``. On this rclpy (Jazzy 7.1.x wheels) its
+argument-less ``spin()`` busy-waits and dispatches nothing, while its timed calls work, so the
+node spins it in one-second slices (:func:`spin_until_shutdown`).
+
+Run: ``pitchstab_monitor --ros-args --params-file config/pitchstab.yaml --params-file
+config/vehicles/reentry_probe.yaml [-p use_sim_time:=true]``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from pitchstab_ros.monitor import (
+    INPUT_NAMES,
+    OUTPUT_TOPICS,
+    PARAMETERS,
+    Assessment,
+    ConfigError,
+    InputError,
+    Level,
+    Monitor,
+    MonitorConfig,
+    StatusFields,
+    WarningGate,
+    diagnostic_statuses,
+    load_params_files,
+    multiarray_fields,
+    sample_from_message,
+    warning_status,
+)
+
+from .convert import (
+    diagnostic_array,
+    envelope_message,
+    import_message,
+    multiarray_message,
+    status_message,
+    time_msg,
+)
+from .params import (
+    NODE_NAME,
+    check_ros_types,
+    descriptor,
+    monitor_values,
+    node_name_from_args,
+    params_files_from_args,
+    validate_values,
+)
+from .qos import INPUT_QOS, input_qos_overriding, output_qos
+
+__all__ = ["EXECUTOR_NAME", "PitchstabMonitor", "StartupError", "main", "spin_until_shutdown"]
+
+EXECUTOR_NAME = "EventsExecutor"
+_F64 = "std_msgs/msg/Float64"
+_DIAGNOSTICS_PERIOD_S = 1.0
+_WARNING_PERIOD_S = 1.0
+_LOG_THROTTLE_S = 5.0
+_EXIT_CONFIG = 2
+
+
+class StartupError(RuntimeError):
+    """The node cannot start with this configuration (the message is the one line to print)."""
+
+
+class PitchstabMonitor(Node):
+    """The monitor node. Wires parameters, subscriptions, publishers and the diagnostics timer.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    StartupError
+        A parameter of the start-up set is bad (names the key), an input type is not accepted
+        (names the input, the type and the accepted types), or a message package is missing.
+    """
+
+    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._config = self._declare_parameters()
+        self._hardware_id = self._config.vehicle_name
+        self._monitor = Monitor(self._config)
+        self._gate = WarningGate(_WARNING_PERIOD_S)
+        name = self.get_name()
+
+        # Counters for the node's own diagnostics status.
+        self._received = dict.fromkeys(INPUT_NAMES, 0)
+        self._failures: dict[str, int] = {}
+        self._failures_reported = 0
+        self._params_accepted = 0
+        self._params_rejected = 0
+        self._ticks = 0
+        self._warnings = 0
+
+        self._pub_warning = self._publisher("warning", DiagnosticStatus)
+        self._pub_coefficients = self._publisher("coefficients", Float64MultiArray)
+        self._pub_forecast = self._publisher("forecast", Float64MultiArray)
+        self._pub_envelope = self._publisher("envelope", JointTrajectory)
+        self._pub_diagnostics = self._publisher("diagnostics", DiagnosticArray)
+
+        self._input_types: dict[str, str] = {}
+        for input_name in INPUT_NAMES:
+            msgtype = self._config.input_type(input_name)
+            try:
+                cls = import_message(msgtype)
+            except ValueError as exc:
+                raise StartupError(f"input {input_name!r}: {exc}") from exc
+            self._input_types[input_name] = msgtype
+            self.create_subscription(
+                cls,
+                input_name,
+                self._input_callback(input_name, msgtype),
+                INPUT_QOS,
+                qos_overriding_options=input_qos_overriding(),
+            )
+
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._timer = self.create_timer(_DIAGNOSTICS_PERIOD_S, self._on_timer)
+
+        # Latch a first status, so that a ground tool sees the monitor before the first tick.
+        now = self._now()
+        self._last_warning: DiagnosticStatus | None = None
+        self._last_warning_time = now
+        self._publish_warning_fields(
+            warning_status(
+                Assessment(
+                    now,
+                    Level.STALE,
+                    "stale_input",
+                    "No assessment yet: waiting for the inputs "
+                    f"({', '.join(self._monitor.required_inputs)}).",
+                ),
+                name,
+                self._hardware_id,
+            ),
+            now,
+        )
+        inputs = ", ".join(f"{n} ({t})" for n, t in self._input_types.items())
+        self.get_logger().info(
+            f"monitoring vehicle {self._config.vehicle_name!r}; inputs {inputs}; required "
+            f"{', '.join(self._monitor.required_inputs)}; executor {EXECUTOR_NAME}"
+        )
+
+    # ------------------------------------------------------------------ set-up
+    def _publisher(self, key: str, msg_type: type):
+        topic = OUTPUT_TOPICS[key]
+        return self.create_publisher(msg_type, topic.name, output_qos(topic))
+
+    def _declare_parameters(self) -> MonitorConfig:
+        """Declare every monitor parameter with its descriptor; validate the start-up set.
+
+        The overrides (params files, ``-p``) are checked first, so that a bad or unknown key
+        fails with the monitor's reason rather than rclpy's."""
+        overrides = monitor_values(
+            (k, p.value) for k, p in getattr(self, "_parameter_overrides", {}).items()
+        )  # rclpy keeps the node's overrides there
+        try:
+            check_ros_types(overrides)
+            validate_values(overrides)
+        except InputError as exc:
+            raise StartupError(str(exc)) from exc
+        except ConfigError as exc:
+            raise StartupError(f"parameter {exc}") from exc
+        values: dict[str, Any] = {}
+        for spec in PARAMETERS:
+            try:
+                p = self.declare_parameter(spec.name, spec.default, descriptor(spec))
+            except ParameterException as exc:
+                hint = ""
+                if spec.kind == "double" and "INTEGER" in str(exc):
+                    hint = " (write doubles with a decimal point, e.g. 7.0)"
+                raise StartupError(f"parameter {spec.name}: {exc}{hint}") from exc
+            values[spec.name] = p.value
+        try:
+            return validate_values(values)
+        except InputError as exc:
+            raise StartupError(str(exc)) from exc
+        except ConfigError as exc:
+            raise StartupError(f"parameter {exc}") from exc
+
+    # ------------------------------------------------------------------ callbacks
+    def _input_callback(self, input_name: str, msgtype: str) -> Callable[[Any], None]:
+        clock = self.get_clock()
+        stamped = msgtype != _F64
+        received = self._received
+
+        def on_message(msg: Any) -> None:
+            try:
+                received[input_name] += 1
+                t = math.nan if stamped else clock.now().nanoseconds * 1e-9
+                out = self._monitor.push(sample_from_message(input_name, msgtype, msg, t))
+                if out:
+                    self._publish_assessments(out)
+            except Exception as exc:  # never into the executor: log and count
+                self._failed(f"{input_name} input", exc)
+
+        return on_message
+
+    def _on_timer(self) -> None:
+        try:
+            now = self._now()
+            if now > 0.0:  # 0: sim time before the first /clock
+                out = self._monitor.advance(now)
+                if out:
+                    self._publish_assessments(out)
+            if self._last_warning is not None and not (
+                0.0 <= now - self._last_warning_time < _WARNING_PERIOD_S - 1e-6
+            ):
+                self._pub_warning.publish(self._last_warning)
+                self._last_warning_time = now
+                self._warnings += 1
+            statuses = diagnostic_statuses(self._monitor, now, self.get_name())
+            statuses.append(self._node_status())
+            self._pub_diagnostics.publish(
+                diagnostic_array(statuses, time_msg(now), self._hardware_id)
+            )
+        except Exception as exc:
+            self._failed("diagnostics timer", exc)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Validate the new set as a whole; reject with the reason, keeping the old values."""
+        try:
+            values = monitor_values((p.name, p.value) for p in params)
+            if values:
+                validate_values(values, self._config)
+        except (ConfigError, InputError) as exc:
+            self._params_rejected += 1
+            return SetParametersResult(successful=False, reason=str(exc))
+        except Exception as exc:
+            self._params_rejected += 1
+            self._failed("set-parameters callback", exc)
+            return SetParametersResult(successful=False, reason=f"internal error: {exc}")
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params: list[Parameter]) -> None:
+        """Apply an accepted set without a restart."""
+        try:
+            values = monitor_values((p.name, p.value) for p in params)
+            if not values:
+                return
+            config = validate_values(values, self._config)
+            self._config = config
+            self._hardware_id = config.vehicle_name
+            self._monitor.reconfigure(config)
+            self._params_accepted += 1
+            changed = ", ".join(f"{k}={v!r}" for k, v in values.items())
+            self.get_logger().info(f"parameters updated: {changed}")
+        except Exception as exc:
+            self._failed("post-set-parameters callback", exc)
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_assessments(self, assessments: Sequence[Assessment]) -> None:
+        name = self.get_name()
+        for a in assessments:
+            if self._gate.should_publish(a):  # first: the warning is the urgent one
+                self._publish_warning_fields(warning_status(a, name, self._hardware_id), a.t)
+            label, data = multiarray_fields(a, "coefficients")
+            self._pub_coefficients.publish(multiarray_message(label, data))
+            label, data = multiarray_fields(a, "forecast")
+            self._pub_forecast.publish(multiarray_message(label, data))
+            self._pub_envelope.publish(envelope_message(a))
+            self._ticks += 1
+
+    def _publish_warning_fields(self, fields: StatusFields, t: float) -> None:
+        msg = status_message(fields, self._hardware_id)
+        self._pub_warning.publish(msg)
+        self._last_warning = msg
+        self._last_warning_time = self._now()
+        self._warnings += 1
+
+    def _node_status(self) -> StatusFields:
+        failed = sum(self._failures.values())
+        new = failed - self._failures_reported
+        self._failures_reported = failed
+        if new:
+            level = Level.WARN
+            msg = f"{new} callback failures since the last report ({failed} in all); see the log"
+        else:
+            level = Level.OK
+            msg = f"running, {self._ticks} ticks and {self._warnings} warnings published"
+        values = [
+            ("executor", EXECUTOR_NAME),
+            ("ticks_published", str(self._ticks)),
+            ("warnings_published", str(self._warnings)),
+            ("callback_failures", str(failed)),
+            *((f"callback_failures.{k}", str(v)) for k, v in self._failures.items()),
+            *((f"received.{k}", str(v)) for k, v in self._received.items()),
+            ("parameter_sets_accepted", str(self._params_accepted)),
+            ("parameter_sets_rejected", str(self._params_rejected)),
+            ("use_sim_time", str(self.get_parameter("use_sim_time").value).lower()),
+        ]
+        return StatusFields(level, f"{self.get_name()}: node", msg, "", tuple(values))
+
+    # ------------------------------------------------------------------ helpers
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _failed(self, where: str, exc: BaseException) -> None:
+        n = self._failures.get(where, 0) + 1
+        self._failures[where] = n
+        logger = self.get_logger()
+        if n == 1:
+            logger.error(
+                f"{where} failed ({type(exc).__name__}: {exc}); the node keeps running:\n"
+                + "".join(traceback.format_exception(exc))
+            )
+        else:
+            logger.error(
+                f"{where} failed again ({type(exc).__name__}: {exc}); {n} failures",
+                throttle_duration_sec=_LOG_THROTTLE_S,
+            )
+
+    @property
+    def monitor(self) -> Monitor:
+        """The monitor engine this node feeds."""
+        return self._monitor
+
+    @property
+    def config(self) -> MonitorConfig:
+        """The configuration in effect."""
+        return self._config
+
+
+def spin_until_shutdown(executor: Any, slice_s: float = 1.0) -> None:
+    """Spin ``executor`` until the context shuts down (raises ExternalShutdownException or
+    KeyboardInterrupt then, as ``Executor.spin`` does).
+
+    Spins in slices of ``slice_s`` seconds with ``spin_until_future_complete`` on a future that
+    never completes: the EventsExecutor of rclpy 7.1.x busy-waits without dispatching anything
+    in its argument-less ``spin()``, while its timed calls dispatch every pending callback.
+    """
+    never = Future()
+    context = executor.context
+    while context.ok():
+        executor.spin_until_future_complete(never, timeout_sec=slice_s)
+
+
+def _make_executor() -> Any:
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor()
+
+
+def _precheck_params_files(args: Sequence[str]) -> None:
+    """Validate the ``--params-file`` files before rclpy parses them (a message naming the key
+    instead of rcl's parser error); raises ConfigError or InputError."""
+    files = params_files_from_args(args)
+    if files:
+        values = monitor_values(load_params_files(files, node_name_from_args(args)))
+        check_ros_types(values)
+        validate_values(values)
+
+
+def _one_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Console script ``pitchstab_monitor``. Returns the exit status: 0 after a clean shutdown
+    (SIGINT, SIGTERM), 2 for a bad configuration (one line on stderr), 1 for anything else."""
+    argv = list(sys.argv if args is None else args)
+    try:
+        _precheck_params_files(argv)
+    except (ConfigError, InputError) as exc:
+        print(f"{NODE_NAME}: {_one_line(exc)}", file=sys.stderr)
+        return _EXIT_CONFIG
+    try:
+        rclpy.init(args=argv)
+    except _rclpy.RCLError as exc:
+        print(f"{NODE_NAME}: bad ROS arguments: {_one_line(exc)}", file=sys.stderr)
+        return _EXIT_CONFIG
+    node: PitchstabMonitor | None = None
+    status = 0
+    try:
+        node = PitchstabMonitor()
+        executor = _make_executor()
+        executor.add_node(node)
+        spin_until_shutdown(executor)
+    except StartupError as exc:
+        print(f"{NODE_NAME}: {_one_line(exc)}", file=sys.stderr)
+        status = _EXIT_CONFIG
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,188 @@
+"""The monitor's parameter table as ROS 2 parameters: descriptors, start-up checks, argv helpers.
+
+The table itself is :data:`pitchstab_ros.monitor.PARAMETERS` (one source for the node, the replay's
+``--params`` and validation); this module only maps it onto rclpy: a
+:class:`~rcl_interfaces.msg.ParameterDescriptor` per entry (description with the unit, range,
+read-only, dynamic typing for "auto or a number"), and the checks of a params file made before
+rclpy parses it, so that a bad file fails with a message that names the key.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+)
+
+from pitchstab_ros.monitor import (
+    PARAMETERS_BY_NAME,
+    ConfigError,
+    InputError,
+    MonitorConfig,
+    ParameterSpec,
+    check_input_type,
+    config_from_parameters,
+)
+
+__all__ = [
+    "NODE_NAME",
+    "check_ros_types",
+    "descriptor",
+    "is_rclpy_parameter",
+    "monitor_values",
+    "node_name_from_args",
+    "params_files_from_args",
+    "validate_values",
+]
+
+NODE_NAME = "pitchstab_monitor"
+
+_INT64_MAX = 2**63 - 1
+_TYPES = {
+    "double": ParameterType.PARAMETER_DOUBLE,
+    "integer": ParameterType.PARAMETER_INTEGER,
+    "string": ParameterType.PARAMETER_STRING,
+    "bool": ParameterType.PARAMETER_BOOL,
+}
+# Parameters rclpy declares itself (or reads from overrides) on every node.
+_RCLPY_NAMES = frozenset({"use_sim_time", "start_type_description_service"})
+_RCLPY_PREFIXES = ("qos_overrides.",)
+
+
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """The ROS 2 descriptor of one monitor parameter.
+
+    Ranges come from ``spec.min``/``spec.max`` (inclusive in ROS 2; an exclusive bound such as
+    ``mass > 0`` is then enforced by :func:`~pitchstab_ros.monitor.config_from_parameters` in
+    the set-parameters callback). A missing bound is ±inf for doubles and the int64 limit for
+    integers. ``auto_or_number`` parameters are dynamically typed ("auto" or a double); their
+    range applies when a double is set. Choices go into ``additional_constraints``.
+    """
+    unit = f" [{spec.unit}]" if spec.unit and f"{spec.unit}" not in spec.description else ""
+    d = ParameterDescriptor(
+        name=spec.name,
+        description=spec.description + unit,
+        read_only=spec.read_only,
+    )
+    if spec.auto_or_number:
+        d.dynamic_typing = True
+        d.additional_constraints = "'auto' or a double"
+    else:
+        d.type = _TYPES[spec.kind]
+    if spec.choices:
+        d.additional_constraints = "one of: " + ", ".join(spec.choices)
+    has_range = spec.min is not None or spec.max is not None
+    if has_range and (spec.kind == "double" or spec.auto_or_number):
+        lo = -math.inf if spec.min is None else float(spec.min)
+        hi = math.inf if spec.max is None else float(spec.max)
+        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    elif has_range and spec.kind == "integer":
+        lo_i = -_INT64_MAX - 1 if spec.min is None else math.ceil(spec.min)
+        hi_i = _INT64_MAX if spec.max is None else math.floor(spec.max)
+        d.integer_range = [IntegerRange(from_value=lo_i, to_value=hi_i, step=1)]
+    return d
+
+
+def is_rclpy_parameter(name: str) -> bool:
+    """True for the parameters rclpy owns (``use_sim_time``, ``qos_overrides.*``, ...)."""
+    return name in _RCLPY_NAMES or name.startswith(_RCLPY_PREFIXES)
+
+
+def monitor_values(values: Mapping[str, Any] | Iterable[tuple[str, Any]]) -> dict[str, Any]:
+    """The entries of ``values`` that are not rclpy's own parameters (flat dotted names)."""
+    items = values.items() if isinstance(values, Mapping) else values
+    return {k: v for k, v in items if not is_rclpy_parameter(k)}
+
+
+def check_ros_types(values: Mapping[str, Any]) -> None:
+    """Raise ConfigError for an integer given to a double parameter.
+
+    :func:`~pitchstab_ros.monitor.config_from_parameters` accepts ``7`` for ``7.0``, but ROS 2
+    parameters are typed and rclpy refuses it: say so, naming the key, before rclpy does.
+    """
+    for key, value in values.items():
+        spec = PARAMETERS_BY_NAME.get(key)
+        if (
+            spec is not None
+            and spec.kind == "double"
+            and not spec.auto_or_number
+            and isinstance(value, int)
+            and not isinstance(value, bool)
+        ):
+            raise ConfigError(
+                key,
+                f"is the integer {value} but the parameter is a double: write {value}.0 "
+                "(ROS 2 parameters are typed)",
+            )
+
+
+def validate_values(values: Mapping[str, Any], base: MonitorConfig | None = None) -> MonitorConfig:
+    """Validate flat parameter values as the node does at start-up.
+
+    The input types are checked first (:class:`~pitchstab_ros.monitor.InputError` names the
+    input, the type and the accepted ones), then the whole set
+    (:class:`~pitchstab_ros.monitor.ConfigError` names the key). rclpy's own parameters
+    (``use_sim_time``, ``qos_overrides.*``) are left out.
+
+    Returns
+    -------
+    MonitorConfig
+    """
+    vals = monitor_values(values)
+    for key, value in vals.items():
+        if key.startswith("inputs.") and key.endswith(".type") and key in PARAMETERS_BY_NAME:
+            name = key[len("inputs.") : -len(".type")]
+            if not isinstance(value, str):
+                raise InputError(
+                    f"input {name!r}: {key} must be a message type string, got {value!r}"
+                )
+            check_input_type(name, value)
+    return config_from_parameters(vals, base)
+
+
+def _ros_arg_segments(args: Sequence[str]) -> list[list[str]]:
+    """The token lists between ``--ros-args`` and the next ``--`` (or the end)."""
+    segs: list[list[str]] = []
+    cur: list[str] | None = None
+    for tok in args:
+        if tok == "--ros-args":
+            cur = []
+            segs.append(cur)
+        elif tok == "--" and cur is not None:
+            cur = None
+        elif cur is not None:
+            cur.append(tok)
+    return segs
+
+
+def params_files_from_args(args: Sequence[str]) -> list[str]:
+    """The ``--params-file PATH`` arguments of the ROS arguments, in order."""
+    out: list[str] = []
+    for seg in _ros_arg_segments(args):
+        it = iter(seg)
+        for tok in it:
+            if tok == "--params-file":
+                path = next(it, None)
+                if path is not None:
+                    out.append(path)
+    return out
+
+
+def node_name_from_args(args: Sequence[str], default: str = NODE_NAME) -> str:
+    """The node name after a ``-r __node:=NAME`` (or ``__name:=``) remapping, else ``default``."""
+    name = default
+    for seg in _ros_arg_segments(args):
+        it = iter(seg)
+        for tok in it:
+            if tok in ("-r", "--remap"):
+                rule = next(it, "") or ""
+                for key in ("__node:=", "__name:="):
+                    if rule.startswith(key):
+                        name = rule[len(key) :]
+    return name

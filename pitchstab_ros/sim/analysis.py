@@ -1,0 +1,238 @@
+"""What a simulated flight did, and what the paper's theory says about it (for bags/README.md).
+
+Two kinds of numbers, kept apart:
+
+- **truth**, from the nonlinear α(t): where the envelope of |α| turned from shrinking to
+  growing, where α crossed zero for the last time, the largest |α|;
+- **theory**, from the physics core: the critical altitudes of Eqs 17/18 for the scenario's
+  initial flight-path angle and exponential atmosphere, and, along the true state (V, ρ, T
+  and their rates from the simulation, i.e. perfect measurements), the coefficients b, c of
+  Eq 4, the Sonin-Pólya indicator ċ + 2bc (< 0: the envelope grows now) and the effective
+  damping ratio r/√c. These are what a monitor fed perfect data would see.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pitchstab_ros.monitor.truth import envelope_peaks, last_zero_crossing
+from pitchstab_ros.physics.coasting import allen_basis, coasting_constants
+from pitchstab_ros.physics.coefficients import b_coefficient, c_coefficient
+from pitchstab_ros.physics.critical import critical_altitude_ascent, critical_altitude_descent
+from pitchstab_ros.physics.vehicle import Vehicle
+
+from .dynamics import ExponentialAtmosphere, Trajectory
+from .scenario import Scenario
+
+NAN = math.nan
+
+
+@dataclass(frozen=True)
+class FlightSummary:
+    """Key facts of one simulated flight (SI; NaN where a fact does not apply)."""
+
+    name: str
+    t_end: float
+    stop_reason: str
+    altitude_start: float
+    altitude_end: float
+    V_start: float
+    V_end: float
+    # theory, Eqs 17/18 at the scenario's gamma0 (exponential atmosphere only)
+    critical_altitude_descent: float
+    critical_altitude_ascent: float
+    # where the flight meets the forecast made with its present path angle θ(t) (what a
+    # monitor estimating γ0 from ẏ/V predicts as it gets there), m
+    critical_altitude_met: float
+    # first time the flight is within ``warn_time_s`` of that altitude at its present climb or
+    # sink rate (the monitor's "critical altitude ahead" WARN with perfect data)
+    warn_t: float
+    warn_altitude: float
+    k1: float
+    k2: float
+    k3: float
+    # truth
+    envelope_turn_t: float
+    envelope_turn_altitude: float
+    envelope_turn_growth: float  # largest |α| peak after the turn / the peak at the turn
+    last_zero_t: float
+    last_zero_altitude: float
+    alpha_max: float
+    # theory along the true state
+    sonin_negative_t: float
+    sonin_negative_altitude: float
+    sonin_positive_again_t: float  # first sustained return to ċ + 2bc > 0 after going negative
+    sonin_positive_again_altitude: float
+    c_nonpositive_t: float
+    pitch_frequency_min: float  # √c / 2π over the flight where c > 0, Hz
+    pitch_frequency_max: float
+    min_effective_damping_ratio: float
+    min_effective_damping_ratio_t: float
+
+
+def _num(x: object) -> float:
+    return NAN if x is None else float(x)  # type: ignore[arg-type]
+
+
+def envelope_turn(tp: np.ndarray, ap: np.ndarray, run: int = 3) -> int | None:
+    """Index of the first envelope peak that is the smallest so far and is followed by ``run``
+    strictly increasing peaks (the envelope's first turn from shrinking to growing), or None.
+    """
+    for i in range(ap.size - run):
+        if ap[i] <= np.min(ap[: i + 1]) and np.all(np.diff(ap[i : i + run + 1]) > 0.0):
+            return i
+    return None
+
+
+def _first_sustained(t: np.ndarray, mask: np.ndarray, hold: float) -> float:
+    """First time from which ``mask`` holds for at least ``hold`` seconds (NaN if never)."""
+    if not np.any(mask):
+        return NAN
+    edges = np.flatnonzero(np.diff(np.r_[False, mask, False].astype(int)))
+    for lo, hi in zip(edges[::2], edges[1::2], strict=True):
+        if t[hi - 1] - t[lo] >= hold:
+            return float(t[lo])
+    return NAN
+
+
+def summarize(
+    scenario: Scenario, traj: Trajectory, rate_hz: float = 200.0, warn_time_s: float = 30.0
+) -> FlightSummary:
+    """Truth and theory facts of ``traj`` (flown from ``scenario``), sampled at ``rate_hz``;
+    ``warn_time_s`` (s) is the monitor's ``warnings.warn_time_s`` (default 30 s).
+    """
+    veh = scenario.vehicle
+    t = np.arange(0.0, traj.t_end, 1.0 / rate_hz)
+    s = traj.sample(t)
+
+    # Theory: critical altitudes for the initial path angle (exponential atmosphere).
+    yd = ya = k1 = k2 = k3 = NAN
+    atm = scenario.model.atmosphere
+    g0 = scenario.initial.gamma0
+    if isinstance(atm, ExponentialAtmosphere) and atm.beta > 0.0 and abs(math.sin(g0)) > 1e-6:
+        k1, k2, k3, _d0 = (float(x) for x in coasting_constants(veh, atm.rho0, atm.beta, g0))
+        if g0 < 0.0:
+            yd = _num(critical_altitude_descent(k1, k2, k3, atm.beta))
+        else:
+            ya = _num(critical_altitude_ascent(k1, k2, atm.beta))
+
+    # Where y(t) first reaches y*(θ(t)), the critical altitude for the present path angle.
+    y_met = warn_t = warn_y = NAN
+    if math.isfinite(yd) or math.isfinite(ya):
+        th = np.clip(s.theta, -0.5 * math.pi, 0.5 * math.pi)
+        ok = np.abs(np.sin(th)) > 1e-6
+        y_star = np.full_like(th, NAN)
+        for j in np.flatnonzero(ok)[:: max(1, int(rate_hz / 20))]:  # 20 Hz is plenty
+            kk = coasting_constants(veh, atm.rho0, atm.beta, float(th[j]))
+            f = critical_altitude_descent if th[j] < 0 else critical_altitude_ascent
+            args = kk[:3] if th[j] < 0 else kk[:2]
+            y_star[j] = _num(f(*args, atm.beta))
+        have = np.isfinite(y_star)
+        gap = s.altitude[have] - y_star[have]
+        cross = np.flatnonzero(np.sign(gap[1:]) != np.sign(gap[:-1]))
+        if cross.size:
+            y_met = float(s.altitude[have][cross[0] + 1])
+        y_dot = s.V * np.sin(s.theta)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_to = (y_star - s.altitude) / y_dot  # > 0 while it is still ahead
+        near = have & (t_to >= 0.0) & (t_to < warn_time_s)
+        if np.any(near):
+            j = int(np.argmax(near))
+            warn_t, warn_y = float(t[j]), float(s.altitude[j])
+
+    # Truth: envelope turn, last zero crossing. The amplitude of each cycle is the mean of two
+    # successive half-cycle peaks, so a slow offset of α (the path bending under gravity)
+    # does not make the peak sequence zig-zag.
+    tp, ap = envelope_peaks(t, s.alpha)
+    if ap.size >= 2:
+        tp, ap = 0.5 * (tp[1:] + tp[:-1]), 0.5 * (ap[1:] + ap[:-1])
+    i = envelope_turn(tp, ap) if ap.size else None
+    turn_t = turn_y = growth = NAN
+    if i is not None:
+        turn_t = float(tp[i])
+        turn_y = float(traj.altitude(turn_t))
+        growth = float(np.max(ap[i:]) / ap[i])
+    lz = last_zero_crossing(t, s.alpha)
+    lz_y = float(traj.altitude(lz)) if lz is not None else NAN
+
+    # Theory along the true state (what perfect measurements would give).
+    b = np.asarray(b_coefficient(veh, s.V, s.rho, s.T))
+    c = np.asarray(c_coefficient(veh, s.V, s.rho, s.T, s.V_dot, s.rho_dot, s.T_dot))
+    c_dot = np.gradient(c, t)
+    sonin = c_dot + 2.0 * b * c
+    skip = t > 1.0  # the gradient's first points
+    neg_t = _first_sustained(t, (sonin < 0.0) & (c > 0.0) & skip, hold=1.0)
+    again_t = NAN
+    if math.isfinite(neg_t):
+        later = t > neg_t + 1.0
+        again_t = _first_sustained(t, (sonin > 0.0) & later, hold=2.0)
+    cpos = c > 0.0
+    c_bad_t = float(t[np.argmax(~cpos)]) if np.any(~cpos) else NAN
+    f_hz = np.sqrt(c[cpos]) / (2.0 * math.pi)
+    zeta = np.full_like(c, np.inf)
+    zeta[cpos] = (sonin[cpos] / (4.0 * c[cpos])) / np.sqrt(c[cpos])
+    zeta[~skip] = np.inf
+    k = int(np.argmin(zeta))
+    zmin = float(zeta[k]) if math.isfinite(zeta[k]) else NAN
+
+    return FlightSummary(
+        name=scenario.name,
+        t_end=traj.t_end,
+        stop_reason=traj.stop_reason,
+        altitude_start=float(s.altitude[0]),
+        altitude_end=float(traj.altitude(traj.t_end)),
+        V_start=float(s.V[0]),
+        V_end=float(traj.velocity(traj.t_end)),
+        critical_altitude_descent=yd,
+        critical_altitude_ascent=ya,
+        critical_altitude_met=y_met,
+        warn_t=warn_t,
+        warn_altitude=warn_y,
+        k1=k1,
+        k2=k2,
+        k3=k3,
+        envelope_turn_t=turn_t,
+        envelope_turn_altitude=turn_y,
+        envelope_turn_growth=growth,
+        last_zero_t=_num(lz),
+        last_zero_altitude=lz_y,
+        alpha_max=float(np.max(np.abs(s.alpha))),
+        sonin_negative_t=neg_t,
+        sonin_negative_altitude=float(traj.altitude(neg_t)) if math.isfinite(neg_t) else NAN,
+        sonin_positive_again_t=again_t,
+        sonin_positive_again_altitude=(
+            float(traj.altitude(again_t)) if math.isfinite(again_t) else NAN
+        ),
+        c_nonpositive_t=c_bad_t,
+        pitch_frequency_min=float(np.min(f_hz)) if f_hz.size else NAN,
+        pitch_frequency_max=float(np.max(f_hz)) if f_hz.size else NAN,
+        min_effective_damping_ratio=zmin,
+        min_effective_damping_ratio_t=float(t[k]) if math.isfinite(zmin) else NAN,
+    )
+
+
+def y0_branch_initial_state(
+    vehicle: Vehicle,
+    rho0: float,
+    beta: float,
+    gamma0: float,
+    altitude0: float,
+    V0: float,
+    amplitude: float,
+) -> tuple[float, float]:
+    """α0 (rad) and α̇0 (rad/s) that put a coasting ascent on the Y0 branch of Eq 15 (C1 = 0).
+
+    That solution's last zero is the ascent critical altitude of Eq 17, so a flight started
+    there shows α stopping to oscillate at the forecast (``config/scenarios/coasting_ascent``).
+    ``amplitude`` (rad) is the local oscillation amplitude at the start,
+    E·√(Y0(z)² + Y1(z)²) with E = exp(k1 e^{−Y}); α̇ = α_Y β V0 sin γ0 (Eq 9).
+    """
+    k1, k2, _k3, _d0 = coasting_constants(vehicle, rho0, beta, gamma0)
+    Y = beta * altitude0
+    _f1, _f1d, f2, f2d = allen_basis(Y, k1, k2)
+    z = 2.0 * math.sqrt(k1 + k2) * math.exp(-0.5 * Y)  # Eq 16
+    C2 = amplitude / math.hypot(f2, f2d / (0.5 * z))
+    return float(C2 * f2), float(C2 * f2d * beta * V0 * math.sin(gamma0))

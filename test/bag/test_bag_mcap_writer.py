@@ -1,0 +1,147 @@
+"""The small MCAP writer (pitchstab_ros.bag._mcap) against the mcap library's readers and the spec.
+
+Independent checks: the mcap library's seeking and streaming readers with CRC validation, its
+record parser for the MessageIndex/ChunkIndex/Statistics records, a summary CRC computed here
+from the MCAP specification, and rosbags' MCAP reader.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from io import BytesIO
+from pathlib import Path
+
+import pytest
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.records import Chunk, ChunkIndex, MessageIndex, Statistics
+from mcap.stream_reader import StreamReader, breakup_chunk
+from rosbags.highlevel import AnyReader
+
+from pitchstab_ros.bag import BagWriter, make_message
+
+
+def _write(path: Path, compression: str) -> list[tuple[str, int, float]]:
+    """Two topics from the start, a third added after some chunks; times not monotonic."""
+    written = []
+    with BagWriter(path, compression=compression, chunk_size=700) as w:
+        w.add_topic("/a", "std_msgs/msg/Float64")
+        w.add_topic("/b", "std_msgs/msg/Float64")
+        for i in range(300):
+            topic = "/a" if i % 3 else "/b"
+            t = 10_000 + i * 1000 + (500 if i % 7 == 0 else 0)  # some out of order
+            w.write(topic, t, make_message("std_msgs/msg/Float64", data=float(i)))
+            written.append((topic, t, float(i)))
+            if i == 150:
+                w.add_topic("/c", "std_msgs/msg/String")
+            if i > 150 and i % 10 == 0:
+                w.write("/c", t, make_message("std_msgs/msg/String", data=f"s{i}"))
+                written.append(("/c", t, f"s{i}"))
+    return written
+
+
+@pytest.mark.parametrize("compression", ["", "zstd", "lz4"])
+def test_mcap_library_reads_everything_with_crcs(tmp_path: Path, compression: str) -> None:
+    bag = tmp_path / "w"
+    written = _write(bag, compression)
+    (f,) = bag.glob("*.mcap")
+    with f.open("rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        summary = reader.get_summary()
+        got = [(ch.topic, m.log_time) for _, ch, m in reader.iter_messages(log_time_order=True)]
+    assert sorted(got, key=lambda x: x[1]) == got
+    assert sorted(got) == sorted((t, ts) for t, ts, _ in written)
+    assert len(summary.chunk_indexes) > 5
+    st = summary.statistics
+    assert st.message_count == len(written)
+    by_topic = {ch.topic: cid for cid, ch in summary.channels.items()}
+    for topic, cid in by_topic.items():
+        assert st.channel_message_counts[cid] == sum(1 for w in written if w[0] == topic)
+    assert st.message_start_time == min(w[1] for w in written)
+    assert st.message_end_time == max(w[1] for w in written)
+    assert st.chunk_count == len(summary.chunk_indexes)
+    with f.open("rb") as fh:  # the streaming reader validates every chunk CRC on the way
+        n = sum(1 for _ in NonSeekingReader(fh, validate_crcs=True).iter_messages())
+    assert n == len(written)
+
+
+@pytest.mark.parametrize("compression", ["", "zstd"])
+def test_indexes_point_at_the_records(tmp_path: Path, compression: str) -> None:
+    bag = tmp_path / "w"
+    _write(bag, compression)
+    (f,) = bag.glob("*.mcap")
+    data = f.read_bytes()
+    records = list(StreamReader(BytesIO(data), emit_chunks=True).records)
+    chunk_at: dict[int, Chunk] = {}
+    pos = 8
+    for rec in records:  # walk record offsets (opcode 1 + length 8 + body)
+        (length,) = struct.unpack_from("<Q", data, pos + 1)
+        if isinstance(rec, Chunk):
+            chunk_at[pos] = rec
+        pos += 9 + length
+        if pos >= len(data) - 8:
+            break
+    indexes = [r for r in records if isinstance(r, ChunkIndex)]
+    assert indexes and {ci.chunk_start_offset for ci in indexes} == set(chunk_at)
+    for ci in indexes:
+        chunk = chunk_at[ci.chunk_start_offset]
+        msgs = [r for r in breakup_chunk(chunk, validate_crc=True) if hasattr(r, "log_time")]
+        assert ci.message_start_time == min(m.log_time for m in msgs)
+        assert ci.message_end_time == max(m.log_time for m in msgs)
+        assert ci.compression == compression and ci.compressed_size == len(chunk.data)
+        # every message index entry points at a message of that channel and time
+        plain = chunk.data if compression == "" else __import__("zstandard").decompress(chunk.data)
+        assert ci.uncompressed_size == len(plain) and chunk.uncompressed_crc == zlib.crc32(plain)
+        n = 0
+        for cid, offset in ci.message_index_offsets.items():
+            (mi,) = [
+                r
+                for r in StreamReader(BytesIO(data[offset:]), skip_magic=True).records
+                if isinstance(r, MessageIndex)
+            ][:1]
+            assert mi.channel_id == cid
+            for log_time, rec_off in mi.records:
+                op, _, ch, _, lt = struct.unpack_from("<BQHIQ", plain, rec_off)
+                assert (op, ch, lt) == (5, cid, log_time)
+                n += 1
+        assert n == len(msgs)
+    assert any(isinstance(r, Statistics) for r in records)
+
+
+def test_summary_crc_and_offsets_follow_the_spec(tmp_path: Path) -> None:
+    bag = tmp_path / "w"
+    _write(bag, "zstd")
+    (f,) = bag.glob("*.mcap")
+    data = f.read_bytes()
+    assert data[:8] == data[-8:] == b"\x89MCAP0\r\n"
+    footer = data[-8 - 29 : -8]
+    op, length, summary_start, summary_offset_start, crc = struct.unpack("<BQQQI", footer)
+    assert (op, length) == (0x02, 20)
+    assert crc == zlib.crc32(data[summary_start : len(data) - 8 - 4])
+    # each summary offset names a group of records of its opcode
+    pos = summary_offset_start
+    groups = []
+    while pos < len(data) - 8 - 29:
+        rop, rlen = struct.unpack_from("<BQ", data, pos)
+        assert rop == 0x0E
+        gop, gstart, glen = struct.unpack_from("<BQQ", data, pos + 9)
+        groups.append(gop)
+        p = gstart
+        while p < gstart + glen:
+            assert data[p] == gop
+            p += 9 + struct.unpack_from("<Q", data, p + 1)[0]
+        assert p == gstart + glen
+        pos += 9 + rlen
+    assert groups == [0x03, 0x04, 0x0B, 0x08, 0x0D]
+
+
+def test_rosbags_reads_the_bag(tmp_path: Path) -> None:
+    bag = tmp_path / "w"
+    written = _write(bag, "zstd")
+    with AnyReader([bag]) as reader:
+        got = [
+            (c.topic, t, reader.deserialize(raw, c.msgtype).data) for c, t, raw in reader.messages()
+        ]
+    assert sorted(got, key=lambda x: (x[1], x[0], str(x[2]))) == sorted(
+        written, key=lambda x: (x[1], x[0], str(x[2]))
+    )

@@ -1,0 +1,84 @@
+"""Killing the replay: SIGINT finishes cleanly with what was done; SIGKILL leaves no bag that
+looks complete (only ``<out>.partial``)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import REPO, VEHICLE, write_float64_bag
+
+from pitchstab_ros.bag import open_bag
+
+
+@pytest.fixture(scope="module")
+def long_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    # 400 s at 250 Hz per input: a replay of several seconds
+    return write_float64_bag(
+        tmp_path_factory.mktemp("long") / "long", duration_s=400.0, rate_hz=250.0, with_clock=False
+    )
+
+
+def _start(bag: Path, out: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "pitchstab_ros.replay.cli",
+            str(bag),
+            "--params",
+            str(VEHICLE),
+            "-o",
+            str(out),
+            "--no-progress",
+            "-q",
+        ],
+        cwd=REPO,
+        env=os.environ,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for_partial(out: Path, proc: subprocess.Popen[str]) -> None:
+    partial = out.with_name(out.name + ".partial")
+    deadline = time.monotonic() + 60
+    while not (partial / f"{out.name}_0.mcap").exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(1.0)  # well into the replay
+
+
+def test_sigint_finishes_the_output_bag(long_bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    proc = _start(long_bag, out)
+    _wait_for_partial(out, proc)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted" in stderr
+    assert "INTERRUPTED" in stdout
+    res = open_bag(out)  # a complete bag with what was done
+    assert res.damage == []
+    n = res.topic("/pitchstab_monitor/coefficients").message_count
+    total = open_bag(long_bag).topic("/velocity").message_count
+    assert n > 0 and res.topic("/velocity").message_count < total
+    assert not out.with_name("out.partial").exists()
+
+
+def test_sigkill_leaves_only_the_partial_directory(long_bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    proc = _start(long_bag, out)
+    _wait_for_partial(out, proc)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert not out.exists()
+    partial = out.with_name("out.partial")
+    assert partial.is_dir() and not (partial / "metadata.yaml").exists()
