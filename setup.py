@@ -33,6 +33,8 @@ setup(
         "mcap>=1.1",
         "mcap-ros2-support>=0.5",
         "rosbags>=0.10",
+        "zstandard>=0.22",
+        "lz4>=4.0",
         "rich>=13",
         "matplotlib>=3.8",
     ],

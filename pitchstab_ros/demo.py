@@ -16,7 +16,6 @@ then kill.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import os
 import shutil
@@ -25,7 +24,6 @@ import subprocess
 import sys
 import tempfile
 import textwrap
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -36,7 +34,7 @@ import numpy as np
 import yaml
 
 from pitchstab_ros import paths
-from pitchstab_ros.monitor.truth import envelope_growth_onset, envelope_peaks
+from pitchstab_ros.monitor.truth import envelope_peaks, last_zero_crossing
 from pitchstab_ros.monitor.types import Level
 
 DEFAULT_SCENARIO = "reentry_probe"
@@ -368,20 +366,42 @@ def read_bag_truth(bag: Path) -> FlightRecord | None:
 
 
 # -- summary ---------------------------------------------------------------------------------
+# What the truth did, and how the summary and the plot name it.
+ONSET_KINDS: dict[str, tuple[str, str]] = {
+    # kind: (name of the moment in lead-time lines, plot label)
+    "growth": ("the onset", "true envelope growth onset"),
+    "stops_oscillating": ("α stops oscillating", "true α stops oscillating"),
+    "diverges": ("the divergence", "true divergence (no oscillation)"),
+    "none": ("", ""),
+}
+
+
 @dataclass(frozen=True)
 class Onset:
-    """When the true α envelope started to grow: sim time (s) and altitude (m); None if never."""
+    """What the true α did: ``kind`` (see :data:`ONSET_KINDS`) at sim time ``t`` (s, None if
+    nothing happened) and altitude (m), from ``samples`` samples of truth/alpha."""
 
     t: float | None
     altitude: float
     samples: int
+    kind: str = "none"
+
+    @property
+    def name(self) -> str:
+        """The moment's name in the summary (``the onset`` ...)."""
+        return ONSET_KINDS[self.kind][0]
+
+    @property
+    def label(self) -> str:
+        """The moment's label in the plot."""
+        return ONSET_KINDS[self.kind][1]
 
 
 def first_growth_onset(t: np.ndarray, alpha: np.ndarray, run: int = 3) -> float | None:
     """Time (s) where the envelope of ``alpha`` first turns to sustained growth, or None.
 
     The envelope minimum (a peak of :func:`envelope_peaks`) followed by ``run`` consecutive
-    increasing peaks. Unlike :func:`envelope_growth_onset` (the *last* turn to growth that lasts
+    increasing peaks. Unlike ``truth.envelope_growth_onset`` (the *last* turn to growth that lasts
     to the end of the record) the growth need not last: a re-entry probe's envelope grows below
     the critical altitude and shrinks again lower down, where gravity bends the path.
     """
@@ -396,19 +416,36 @@ def first_growth_onset(t: np.ndarray, alpha: np.ndarray, run: int = 3) -> float 
 
 
 def true_onset(record: FlightRecord) -> Onset:
-    """When the envelope of ``truth/alpha`` started to grow: the first sustained turn
-    (:func:`first_growth_onset`), else :func:`envelope_growth_onset`."""
+    """What the envelope of ``truth/alpha`` did, in this order of precedence:
+
+    - ``diverges``: no oscillation (fewer than two zero crossings) and |α| ends more than twice
+      its start: the growth starts with the record;
+    - ``growth``: the first sustained turn of the envelope to growth (:func:`first_growth_onset`);
+    - ``stops_oscillating``: α's last zero crossing (:func:`last_zero_crossing`) is followed by
+      more than three half cycles' worth of record without one (a coasting ascent above its
+      critical altitude, Eq 17);
+    - ``none``: damped throughout.
+    """
     t = np.asarray(record.alpha_t, dtype=float)
     a = np.asarray(record.alpha, dtype=float)
-    ok = np.isfinite(t)
+    ok = np.isfinite(t) & np.isfinite(a)
     t, a = t[ok], a[ok]
-    if t.size == 0:
-        return Onset(None, math.nan, 0)
+    n = int(t.size)
+    if n < 3:
+        return Onset(None, math.nan, n)
+    crossings = np.flatnonzero(np.signbit(a[1:]) != np.signbit(a[:-1]))
+    if crossings.size < 2:
+        if abs(a[-1]) > 2.0 * max(abs(a[0]), 1e-12):
+            return Onset(float(t[0]), record.altitude_at(float(t[0])), n, "diverges")
+        return Onset(None, math.nan, n)
     onset = first_growth_onset(t, a)
-    if onset is None:
-        onset = envelope_growth_onset(t, a)
-    alt = record.altitude_at(onset) if onset is not None else math.nan
-    return Onset(onset, alt, int(t.size))
+    if onset is not None:
+        return Onset(onset, record.altitude_at(onset), n, "growth")
+    last = last_zero_crossing(t, a)
+    half_period = float(np.median(np.diff(t[crossings])))
+    if last is not None and t[-1] - last > 3.0 * half_period:
+        return Onset(last, record.altitude_at(last), n, "stops_oscillating")
+    return Onset(None, math.nan, n)
 
 
 def summary_lines(
@@ -447,16 +484,25 @@ def summary_lines(
                 f"{e.reason or '-'}: {e.message}"
             )
     if onset.samples == 0:
-        out.append("  true α envelope: no truth/alpha received")
-    elif onset.t is None:
-        out.append(
-            f"  true α envelope: never started to grow ({onset.samples} samples of truth/alpha)"
-        )
-    else:
+        out.append("  true α: no truth/alpha received")
+    elif onset.kind == "growth":
         out.append(
             f"  true α envelope starts to grow at t={onset.t:.2f} s, alt "
             f"{fmt_altitude(onset.altitude)}"
         )
+    elif onset.kind == "stops_oscillating":
+        out.append(
+            f"  true α stops oscillating at t={onset.t:.2f} s, alt {fmt_altitude(onset.altitude)}"
+            " (its last zero crossing); its envelope never grows"
+        )
+    elif onset.kind == "diverges":
+        a = np.abs(np.asarray(record.alpha, dtype=float))
+        out.append(
+            f"  true α diverges without oscillating from the start: |α| "
+            f"{math.degrees(a[0]):.2f} deg -> {math.degrees(a[-1]):.2f} deg"
+        )
+    else:
+        out.append("  true α envelope: never started to grow (damped throughout)")
     if onset.samples:
         out.append(f"    (truth/alpha: {onset.samples} samples {truth_source})")
     first_warn = next((e for e in timeline if e.level == Level.WARN), None)
@@ -465,7 +511,7 @@ def summary_lines(
         if first_warn is not None:
             parts.append(f"{fmt_altitude(record.forecast_at(first_warn.t))} at the first WARN")
         if onset.t is not None:
-            parts.append(f"{fmt_altitude(record.forecast_at(onset.t))} at the onset")
+            parts.append(f"{fmt_altitude(record.forecast_at(onset.t))} at {onset.name}")
         out.append(f"  forecast critical altitude: {', '.join(parts)}")
     for lvl in (Level.WARN, Level.ERROR):
         first = next((e for e in timeline if e.level == lvl), None)
@@ -480,8 +526,12 @@ def summary_lines(
             out.append(f"  first {lvl.name}: {where}")
         else:
             lead = onset.t - first.t
-            rel = "before" if lead >= 0 else "AFTER"
-            out.append(f"  first {lvl.name}: {where}, lead time {abs(lead):.2f} s {rel} the onset")
+            when = (
+                f"lead time {lead:.2f} s before {onset.name}"
+                if lead >= 0
+                else f"{-lead:.2f} s AFTER {onset.name} (no lead)"
+            )
+            out.append(f"  first {lvl.name}: {where}, {when}")
     return out
 
 
@@ -524,7 +574,7 @@ def write_plot(
     3. altitude and the forecast critical altitude.
 
     Bands show the warning level over time, dashed lines the moments a WARN or ERROR was raised,
-    the dotted black line the true envelope growth onset.
+    the dotted black line what the truth did (the envelope growth onset, see :func:`true_onset`).
     """
     import matplotlib
 
@@ -595,7 +645,7 @@ def write_plot(
     ax2.plot([], [], color=_level_colour(Level.WARN), ls="--", label="WARN raised")
     ax2.plot([], [], color=_level_colour(Level.ERROR), ls="--", label="ERROR raised")
     if onset.t is not None:
-        ax2.plot([], [], color="k", ls=":", lw=1.5, label="true envelope growth onset")
+        ax2.plot([], [], color="k", ls=":", lw=1.5, label=onset.label)
     for lvl in (Level.WARN, Level.ERROR):
         ax2.fill_between(
             [], [], color=_level_colour(lvl), alpha=2 * _BAND_ALPHA[lvl], label=f"{lvl.name} level"
@@ -623,7 +673,7 @@ def write_plot(
     if onset.t is not None and math.isfinite(onset.altitude):
         ax3.plot(onset.t, onset.altitude / 1000.0, "ko", ms=5)
         ax3.annotate(
-            f"true onset: {onset.altitude / 1000.0:.1f} km at {onset.t:.1f} s",
+            f"{onset.label}: {onset.altitude / 1000.0:.1f} km at {onset.t:.1f} s",
             (onset.t, onset.altitude / 1000.0),
             xytext=(8, 10),
             textcoords="offset points",
@@ -810,7 +860,9 @@ def _run(
         WatchNode,
         WatchState,
         render,
+        start_spinner,
         status_line,
+        stop_spinner,
     )
 
     context = rclpy.Context()
@@ -832,8 +884,7 @@ def _run(
         sim.start(env)
         _wait_for_monitor(node, monitor, time.monotonic() + START_TIMEOUT_S)
         executor.add_node(node)
-        spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
-        spinner.start()
+        spinner = start_spinner(executor)
 
         wall_limit = sc.duration / rate + START_TIMEOUT_S + 30.0
         reporter = PlainReporter(state, out, status_period_s=0.0)
@@ -915,9 +966,7 @@ def _run(
     finally:
         sim.stop()
         monitor.stop()
-        executor.shutdown(timeout_sec=2.0)
-        if spinner is not None:
-            spinner.join(timeout=2.0)
+        stop_spinner(executor, spinner)
         if watch is not None:
             watch.destroy()
         rclpy.try_shutdown(context=context)
@@ -940,13 +989,6 @@ def _wait_for_monitor(node: Any, monitor: Child, deadline: float) -> None:
     raise DemoError(
         f"the monitor node did not come up within {START_TIMEOUT_S:g} s", monitor.tail()
     )
-
-
-def _spin(executor: Any) -> None:
-    from rclpy.executors import ExternalShutdownException
-
-    with contextlib.suppress(ExternalShutdownException):
-        executor.spin()
 
 
 def _drain(watch: Any, recorder: DemoRecorder, quiet_s: float = 0.5, max_s: float = 3.0) -> None:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pitchstab_ros.physics import ASCENT_FACTOR_EXACT, Vehicle
+from pitchstab_ros.physics import ASCENT_FACTOR_EXACT, R_AIR, Vehicle
 
 ASCENT_FACTOR_PAPER = 5.0
 
@@ -99,6 +99,12 @@ def c_coefficient(k: VehicleConstants, V, rho, T, V_dot, rho_dot, T_dot):
     if isinstance(T_dot, np.ndarray) or T_dot != 0.0:
         c = c + (T_dot / k.m) / V  # Eq 6, Ṫ/(mV)
     return c
+
+
+def log_density_from_pressure_temperature(lnp: float, T_degC: float) -> float:
+    """ln of physics.density_from_pressure_temperature: ln p − ln(R (T + 273.15)), for ln p (Pa)
+    and T (deg C, > −273.15 not checked)."""
+    return lnp - math.log(R_AIR * (T_degC + 273.15))  # ρ = p/(R T)
 
 
 def sonin_indicator(b: float, c: float, c_dot: float) -> float:
@@ -212,12 +218,24 @@ def coasting_log_envelope(x: np.ndarray, k1: float, k2: float, k3: float):
     return lnE, Q
 
 
-def wkb_log_envelope(t: np.ndarray, b: np.ndarray, omega2: np.ndarray) -> np.ndarray:
+def wkb_log_envelope(
+    t: np.ndarray, b: np.ndarray, omega2: np.ndarray, dt: float | None = None
+) -> np.ndarray:
     """ln of physics.wkb_envelope (§7) given Ω² (c, or c − b²/4 − ḃ/2): ¼ ln(Ω²(t0)/Ω²) − ½∫b dt.
 
-    Cumulative trapezoid over ``t`` (increasing); Ω² must be > 0 (not checked).
+    Cumulative trapezoid over ``t`` (increasing; ``dt``: its uniform step, if it is uniform);
+    Ω² must be > 0 (not checked).
     """
-    integ = np.empty(t.shape)
-    integ[0] = 0.0
-    np.cumsum(0.5 * (b[1:] + b[:-1]) * np.diff(t), out=integ[1:])
-    return 0.25 * (math.log(omega2[0]) - np.log(omega2)) - 0.5 * integ  # §7
+    out = np.log(omega2)
+    out *= -0.25
+    out += 0.25 * math.log(float(omega2[0]))  # ¼ ln(Ω²(t0)/Ω²)
+    trap = b[1:] + b[:-1]
+    if dt is None:
+        trap *= np.diff(t)
+        np.cumsum(trap, out=trap)
+        trap *= -0.25
+    else:
+        np.cumsum(trap, out=trap)
+        trap *= -0.25 * dt
+    out[1:] += trap  # − ½∫b dt (trapezoid)  §7
+    return out

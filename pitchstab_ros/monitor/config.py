@@ -86,10 +86,10 @@ _HALF_PI = 0.5 * math.pi
 
 _VEHICLE = (
     _p("vehicle.name", "finned_missile", "vehicle name (for reports and the status text)"),
-    _p("vehicle.mass", 100.0, "mass m, kg (> 0)", "kg", min=0.0, min_exclusive=True, max=1e8),
+    _p("vehicle.mass", 4000.0, "mass m, kg (> 0)", "kg", min=0.0, min_exclusive=True, max=1e8),
     _p(
         "vehicle.pitch_inertia",
-        40.0,
+        65000.0,
         "pitch moment of inertia I about the c.g., kg m^2 (> 0)",
         "kg m^2",
         min=0.0,
@@ -98,7 +98,7 @@ _VEHICLE = (
     ),
     _p(
         "vehicle.reference_area",
-        0.0314,
+        2.14,
         "aerodynamic reference area S, m^2 (> 0)",
         "m^2",
         min=0.0,
@@ -107,18 +107,18 @@ _VEHICLE = (
     ),
     _p(
         "vehicle.reference_length",
-        2.0,
+        1.65,
         "reference length L of the rate groups qL/V, m (> 0)",
         "m",
         min=0.0,
         min_exclusive=True,
         max=1e3,
     ),
-    _p("vehicle.CL_alpha", 10.0, "lift-curve slope C_L_alpha, 1/rad", "1/rad", min=-1e3, max=1e3),
+    _p("vehicle.CL_alpha", 3.0, "lift-curve slope C_L_alpha, 1/rad", "1/rad", min=-1e3, max=1e3),
     _p("vehicle.CD", 0.3, "drag coefficient C_D (>= 0)", "", min=0.0, max=100.0),
     _p(
         "vehicle.Cm_alpha",
-        -4.0,
+        -0.05,
         "static pitch-moment derivative C_m_alpha, 1/rad (< 0 statically stable)",
         "1/rad",
         min=-1e4,
@@ -126,7 +126,7 @@ _VEHICLE = (
     ),
     _p(
         "vehicle.Cm_alphadot",
-        -2.0,
+        -5.0,
         "C_m_alphadot per rate group (see vehicle.rate_reference), 1/rad",
         "1/rad",
         min=-1e5,
@@ -134,7 +134,7 @@ _VEHICLE = (
     ),
     _p(
         "vehicle.Cm_q",
-        -6.0,
+        -50.0,
         "pitch damping C_m_q per rate group (see vehicle.rate_reference), 1/rad",
         "1/rad",
         min=-1e5,

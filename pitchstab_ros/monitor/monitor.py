@@ -14,21 +14,26 @@ Filter (documented lag)
     ``inputs.filter_window_s`` (extended back to the last degree + 2 samples, at most 5 W, when
     the window holds fewer), and evaluated at t_k: value, rate and second derivative. This is a
     causal Savitzky-Golay filter on irregular stamps. With degree 2 it has no lag and no bias on
-    signals up to quadratic in time; on a cubic x = j t³/6 the errors are about −j W³/20 (value)
-    and +j W²/6 (rate), i.e. the rate lags by ~W/6·(x'''/x''). With degree 1 the rate is the mean
-    slope over the window: a lag of W/2. Noise: the rate variance is σ² times the (2,2) element of
-    the inverse normal matrix (tested against that prediction). Density and pressure are fitted in
-    the log (exact for an exponential atmosphere at a constant climb rate); velocity, altitude,
-    temperature and thrust linearly.
+    signals up to quadratic in time; a third derivative j of the signal leaves errors of
+    −j W³/120 on the value and −j W²/10 on the rate (uniform samples). With degree 1 the rate is
+    the mean slope over the window, i.e. the rate W/2 ago (a lag of W/2), and the value is off by
+    −ẍ W²/12. Noise: the rate variance is σ² times the (2,2) element of the inverse normal matrix
+    of the window's stamps, about 192 σ²/(N W²) for N uniform samples (tested against that
+    prediction). Density and pressure are fitted in the log (exact for an exponential atmosphere
+    at a constant climb rate); velocity, altitude, temperature and thrust linearly.
 
 Derived quantities
     ρ: the density input, p/(R T) of the pressure and temperature fits, or the standard
     atmosphere at the altitude fit (``atmosphere.source``), with ρ̇, ρ̈ from a 3-point stencil of
     the physics function along the fitted polynomials. ċ: the central difference of Eq 6 along the
     fitted quadratics (so it uses V̈, ρ̈, T̈). γ0 = asin(ẏ/V) unless ``flight.flight_path_angle``
-    is fixed. β: robust fit of ln ρ against altitude over ``atmosphere.fit_window_m`` (decimated
-    history; 1/β = ``atmosphere.scale_height`` or 7000 m when degenerate), ρ0 anchored at the
-    present density, ρ0 = ρ e^{βy}.
+    is fixed, low-passed over ``flight.gamma_filter_s``. β: physics.fit_exponential_atmosphere
+    (robust) of the filtered ln ρ against altitude at the ticks, decimated to 128 points per
+    ``atmosphere.fit_window_m`` and fitted over that window around the present altitude, at most
+    every 10 ticks (1/β = ``atmosphere.scale_height`` when fixed; 7000 m, or the fixed value, when
+    the fit is degenerate: altitude span < window/4, or 1/β outside 1-100 km); ρ0 anchored at the
+    present density, ρ0 = ρ e^{βy}. The standard atmosphere is tabulated in ln ρ every 5 m at
+    start-up (physics.standard_atmosphere) and interpolated.
 
 Regime (hysteresis factor ``regime.hysteresis`` h on every threshold)
     coasting when thrust/drag < ``regime.coasting_thrust_ratio`` (powered again above h times it);
@@ -45,7 +50,8 @@ or in rad times the measured alpha amplitude)
     Eq 29 × the Coulomb amplitude A(p)/A(λ0) (A ≈ (1 − 2η0/p)^{−1/4}), u = 1 + A t/V (>= 0.05);
     constant speed (|A| H < 1e-3 V): Eq 30; general: the Liouville (or simple, where Ω² <= 0)
     WKB envelope of b(t), c(t) along the extrapolated trajectory (V linear, >= 0.1 V; ln ρ
-    linear; T linear, >= 0), NaN from the first point where c <= 0.
+    linear; T linear, >= 0), NaN from the first point where c <= 0. A descending path is held at
+    y = 0 (the ground) and the relative envelope is capped at e^690 (finite).
 
 Levels (``warnings.*``): STALE (a required input older than ``inputs.stale_timeout_s``, not enough
 data yet, or an unusable estimate) > ERROR (c <= 0; the envelope grows now, c' + 2bc < 0 for
@@ -78,6 +84,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pitchstab_ros import physics
+from pitchstab_ros.physics.atmosphere import Y_MAX_STANDARD, Y_MIN_STANDARD
 
 from . import _kernels as K  # noqa: N812
 from .config import MonitorConfig
@@ -142,9 +149,10 @@ _NAN = math.nan
 _TWO_PI = 2.0 * math.pi
 _EMPTY = np.empty(0)
 _EMPTY.flags.writeable = False
-_NO_TICKS: list[Assessment] = []
 _MAX_PENDING_TICKS = 2000  # most ticks emitted by one call (a huge gap or a wrong clock)
-_REFIT_TICKS = 5  # refit the atmosphere at most every this many ticks
+_REFIT_TICKS = 10  # refit the atmosphere at most every this many ticks
+_HIST_SIZE = 256  # points of the (altitude, ln density) history
+_STD_GRID_M = 5.0  # spacing of the standard-atmosphere table, m
 _HIST_POINTS_PER_WINDOW = 128
 _Z_MIN = 1.5  # WKB of Eq 10 held below this z
 _U_MIN = 0.05  # constant-acceleration forecast: V never below 5 % of now
@@ -337,6 +345,7 @@ class Monitor:
     """
 
     def __init__(self, config: MonitorConfig) -> None:
+        self._std_table: tuple[np.ndarray, np.ndarray] | None = None
         self._channels: dict[str, _Channel] = {n: _Channel(n) for n in INPUT_NAMES}
         self._by_signal: dict[object, _Channel] = {}
         for n in INPUT_NAMES:
@@ -381,6 +390,11 @@ class Monitor:
         self._fit_ch = tuple(self._channels[n] for n in self._fit_names)
         self._hist_step = config.fit_window_m / _HIST_POINTS_PER_WINDOW
         self._h = 1e-3 * self._W  # stencil of c_dot, s
+        if src == "standard" and self._std_table is None:
+            # ln ρ of the physics core's standard atmosphere, tabulated once (5 m; linear
+            # interpolation error of ln ρ below 1e-8 between the layer kinks).
+            grid = np.arange(Y_MIN_STANDARD, Y_MAX_STANDARD + 0.5 * _STD_GRID_M, _STD_GRID_M)
+            self._std_table = (grid, np.log(physics.standard_atmosphere(grid)[2]))
         self._hd = 0.25 * self._W  # stencil of derived density, s
 
     def reconfigure(self, config: MonitorConfig) -> None:
@@ -407,7 +421,10 @@ class Monitor:
         self._growing_since: float | None = None
         self._sin_g: float | None = None
         self._sin_g_t = -_INF
-        self._hist: deque[tuple[float, float]] = deque(maxlen=256)
+        self._hist_y = np.zeros(_HIST_SIZE)
+        self._hist_l = np.zeros(_HIST_SIZE)
+        self._hist_n = 0  # points written (the ring holds the last _HIST_SIZE)
+        self._hist_last_y = _NAN
         self._hist_new = False
         self._ticks_since_fit = _REFIT_TICKS
         self._beta_fit: float | None = None
@@ -440,39 +457,39 @@ class Monitor:
             x = float(sample.value)
         except (TypeError, ValueError):
             ch.reject("not_a_number")
-            return _NO_TICKS
+            return []
         if not (t >= 0.0 and t < _INF):
             ch.reject("bad_stamp")
-            return _NO_TICKS
+            return []
         if math.isnan(x):
             ch.reject("nan")
-            return _NO_TICKS
+            return []
         if math.isinf(x):
             ch.reject("inf")
-            return _NO_TICKS
+            return []
         lo, hi, lo_excl = ch.bounds
         if lo_excl and x <= lo:
             ch.reject("non_positive")
-            return _NO_TICKS
+            return []
         if x < lo or x > hi:
             ch.reject("out_of_range")
-            return _NO_TICKS
+            return []
         if ch.name not in self._used:
             ch.reject("not_used")
-            return _NO_TICKS
+            return []
         last = ch.last_t
         if t <= last:
             if t == last:
                 ch.reject("duplicate")
-                return _NO_TICKS
+                return []
             if last - t > self.config.reset_jump_s:
                 self._reset(t)
             else:
                 ch.reject("out_of_order")
-                return _NO_TICKS
+                return []
         elif ch.awaiting_epoch and t > self._reset_t + self.config.reset_jump_s:
             ch.reject("before_reset")
-            return _NO_TICKS
+            return []
         ch.awaiting_epoch = False
         if t - last > self._stale and last > -_INF:
             ch.gaps += 1
@@ -482,12 +499,12 @@ class Monitor:
             self._epoch_t0 = t
         if self._next_k is None:
             if not self._start_ticks():
-                return _NO_TICKS
+                return []
         elif t < self._next_k / self._rate:
-            return _NO_TICKS
+            return []
         m = min(c.last_t for c in self._used_ch)
         if m == -_INF:  # an input has not come yet (ticks were started by the clock)
-            return _NO_TICKS
+            return []
         return self._run_ticks(self._last_k_at(m), release=False, now=m)
 
     def advance(self, now: float) -> list[Assessment]:
@@ -497,9 +514,9 @@ class Monitor:
         try:
             now = float(now)
         except (TypeError, ValueError):
-            return _NO_TICKS
+            return []
         if not (now >= 0.0 and now < _INF):
-            return _NO_TICKS
+            return []
         if self._epoch_t0 is None:
             self._epoch_t0 = now
         if self._next_k is None:
@@ -534,7 +551,7 @@ class Monitor:
     def _run_ticks(self, k_end: int, release: bool, now: float) -> list[Assessment]:
         k = self._next_k
         if k is None or k_end < k:
-            return _NO_TICKS
+            return []
         if k_end - k + 1 > _MAX_PENDING_TICKS:
             skip = k_end - k + 1 - _MAX_PENDING_TICKS
             self.ticks_skipped += skip
@@ -547,9 +564,7 @@ class Monitor:
                 # An input that never came is silent since the first stamp (or clock) seen.
                 t0 = self._epoch_t0 if self._epoch_t0 is not None else now
                 lacking = [c for c in self._used_ch if c.last_t < tk]
-                if lacking and any(
-                    now - (c.last_t if c.n else t0) <= self._stale for c in lacking
-                ):
+                if lacking and any(now - (c.last_t if c.n else t0) <= self._stale for c in lacking):
                     break  # an input is late, not silent: wait for it
             out.append(self._tick(tk))
             k += 1
@@ -683,20 +698,26 @@ class Monitor:
             x, xd, xdd, _n, _s = f["density"]
             return x, xd, 0.5 * xdd
         hd = self._hd
-        tau = np.array([-hd, 0.0, hd])
-        try:
-            if src == "pressure_temperature":
-                p, T = f["pressure"], f["temperature"]
-                lp = p[0] + p[1] * tau + 0.5 * p[2] * tau * tau
-                Tc = T[0] + T[1] * tau + 0.5 * T[2] * tau * tau
-                rho = physics.density_from_pressure_temperature(np.exp(lp), Tc)
-            else:
-                y = f["altitude"]
-                ys = y[0] + y[1] * tau + 0.5 * y[2] * tau * tau
-                rho = physics.standard_atmosphere(ys)[2]
-        except ValueError as exc:
-            return f"no density ({exc})"
-        lr = np.log(rho).tolist()
+        lr = []
+        if src == "pressure_temperature":
+            (p0, p1, p2, _n, _s), (T0, T1, T2, _n2, _s2) = f["pressure"], f["temperature"]
+            for tau in (-hd, 0.0, hd):
+                Tc = T0 + T1 * tau + 0.5 * T2 * tau * tau
+                if not Tc > -273.15:
+                    return f"no density (temperature {Tc:.4g} degC)"
+                lr.append(
+                    K.log_density_from_pressure_temperature(p0 + (p1 + 0.5 * p2 * tau) * tau, Tc)
+                )
+        else:
+            y0, y1, y2, _n, _s = f["altitude"]
+            grid, table = self._std_table  # type: ignore[misc]
+            ys = [y0 + (y1 + 0.5 * y2 * tau) * tau for tau in (-hd, 0.0, hd)]
+            if not (grid[0] <= min(ys) and max(ys) <= grid[-1]):
+                return (
+                    f"no density (altitude {y0:.0f} m outside the standard atmosphere "
+                    f"[{grid[0]:.0f}, {grid[-1]:.0f}] m)"
+                )
+            lr = np.interp(ys, grid, table).tolist()
         if not all(math.isfinite(v) for v in lr):
             return "no density (non-finite)"
         return lr[1], (lr[2] - lr[0]) / (2.0 * hd), (lr[2] - 2.0 * lr[1] + lr[0]) / (2.0 * hd * hd)
@@ -787,10 +808,13 @@ class Monitor:
     def _atmosphere(self, st: _State) -> tuple[float, float]:
         """(ρ0, β): β fitted over the altitude window (or fixed / fallback), ρ0 = ρ e^{βy}."""
         cfg = self.config
-        hist = self._hist
         lr = math.log(st.rho)
-        if not hist or abs(st.y - hist[-1][0]) >= self._hist_step:
-            hist.append((st.y, lr))
+        if not abs(st.y - self._hist_last_y) < self._hist_step:  # also when NaN (empty)
+            i = self._hist_n % _HIST_SIZE
+            self._hist_y[i] = st.y
+            self._hist_l[i] = lr
+            self._hist_n += 1
+            self._hist_last_y = st.y
             self._hist_new = True
         self._ticks_since_fit += 1
         if cfg.scale_height is not None:
@@ -806,14 +830,18 @@ class Monitor:
         return rho0, beta
 
     def _fit_beta(self, y_now: float) -> float | None:
+        """Robust fit (physics.fit_exponential_atmosphere) over the history points within
+        atmosphere.fit_window_m of the present altitude; None if degenerate or implausible."""
         win = self.config.fit_window_m
-        pts = [(yy, ll) for yy, ll in self._hist if abs(yy - y_now) <= win]
-        if len(pts) < 3:
+        n = min(self._hist_n, _HIST_SIZE)
+        ys = self._hist_y[:n]
+        sel = np.abs(ys - y_now) <= win
+        if np.count_nonzero(sel) < 3:
             return None
-        ys = np.array([p[0] for p in pts])
-        rs = np.exp(np.array([p[1] for p in pts]))
         try:
-            _rho0, beta = physics.fit_exponential_atmosphere(ys, rs, min_span=max(0.25 * win, 50.0))
+            _rho0, beta = physics.fit_exponential_atmosphere(
+                ys[sel], np.exp(self._hist_l[:n][sel]), min_span=max(0.25 * win, 50.0)
+            )
         except ValueError:
             return None
         lo, hi = _SCALE_HEIGHT_BOUNDS
@@ -963,16 +991,19 @@ class Monitor:
                 out[:n] = 0.0
                 return out, t_unstable
         # Liouville Ω² = c − b²/4 − ḃ/2 (§7), ḃ by differences on the uniform grid.
-        b_d = np.empty(n)
-        inv2h = 0.5 / (tau[1] - tau[0])
-        np.subtract(b_t[2:], b_t[:-2], out=b_d[1:-1])
-        b_d[1:-1] *= inv2h
-        b_d[0] = 2.0 * inv2h * (b_t[1] - b_t[0])
-        b_d[-1] = 2.0 * inv2h * (b_t[-1] - b_t[-2])
-        om2 = c_t - 0.25 * b_t * b_t - 0.5 * b_d  # §7 Liouville
+        dt = float(tau[1] - tau[0])
+        half_bd = np.empty(n)  # ḃ/2
+        np.subtract(b_t[2:], b_t[:-2], out=half_bd[1:-1])
+        half_bd[1:-1] *= 0.25 / dt
+        half_bd[0] = 0.5 * (b_t[1] - b_t[0]) / dt
+        half_bd[-1] = 0.5 * (b_t[-1] - b_t[-2]) / dt
+        om2 = b_t * b_t
+        om2 *= -0.25
+        om2 += c_t
+        om2 -= half_bd  # §7 Liouville
         if not float(om2.min()) > 0.0:
             om2 = c_t  # overdamped somewhere: the simple form
-        ln_env = K.wkb_log_envelope(tau, b_t, om2)
+        ln_env = K.wkb_log_envelope(tau, b_t, om2, dt)
         if n < self._tau.size:
             out = np.full(self._tau.shape, np.nan)
             out[:n] = ln_env

@@ -152,6 +152,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     bags: list[str] = list(dict.fromkeys(args.bags))
     many = len(bags) > 1
     options = {b: _options_for(args, b, remaps, many) for b in bags}
+    seen: dict[str, str] = {}
+    for b, o in options.items():
+        if o.write_output and o.output is not None:
+            key = str(Path(o.output).resolve())
+            if key in seen:
+                print(
+                    f"pitchstab_replay: error: {seen[key]} and {b} would both write {o.output}; "
+                    "replay them with separate -o directories",
+                    file=sys.stderr,
+                )
+                return EXIT_USAGE
+            seen[key] = b
     outcomes: list[_Outcome] = []
     interrupted = False
     try:

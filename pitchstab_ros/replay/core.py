@@ -36,10 +36,12 @@ from pitchstab_ros.monitor import (
     Assessment,
     ConfigError,
     InputError,
+    Level,
     Monitor,
     MonitorConfig,
     Sample,
     Signal,
+    StatusFields,
     WarningGate,
     config_from_parameters,
     diagnostic_statuses,
@@ -59,7 +61,7 @@ NODE_NAME = "pitchstab_monitor"
 CLOCK_TOPIC = "/clock"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 FLOAT64 = "std_msgs/msg/Float64"
-DIAGNOSTICS_PERIOD_S = 1.0
+TIMER_PERIOD_S = 1.0  # the node's timer: advance, latched warning, /diagnostics
 WARNING_PERIOD_S = 1.0
 _F64 = struct.Struct("<d")
 _PROGRESS_MIN_MESSAGES = 200_000
@@ -104,9 +106,8 @@ def default_output(bag: Path) -> Path:
 
 
 def ns_to_seconds(t_ns: int) -> float:
-    """Log time, ns -> s, as builtin_interfaces/Time converts (``sec + nanosec * 1e-9``)."""
-    sec, nsec = divmod(int(t_ns), 1_000_000_000)
-    return float(sec) + float(nsec) * 1e-9
+    """Log time, ns -> s, as the node converts its clock (``nanoseconds * 1e-9``)."""
+    return t_ns * 1e-9
 
 
 def load_config(params_files: Sequence[str]) -> tuple[MonitorConfig, dict[str, Any]]:
@@ -244,27 +245,37 @@ def _run(
     for topic in by_topic:
         fast_f64[topic] = source.topic(topic).msgtype == FLOAT64
         decoders[topic] = source.decoder(topic)
-    rate = cfg.rate_hz
     now = math.nan
     now_ns = 0
     n_read = 0
     write_inputs = writer is not None and options.write_inputs
 
+    hw = cfg.vehicle_name  # the node's hardware_id
+    latched: dict[str, Any] = {"msg": None, "t": -math.inf, "warnings": 0, "ticks": 0}
+
+    def publish_warning(msg: object, t_ns: int, t_clock: float) -> None:
+        assert writer is not None
+        writer.write(out_topics["warning"], t_ns, msg)
+        latched.update(msg=msg, t=t_clock, warnings=latched["warnings"] + 1)
+
     def emit(assessments: list[Assessment], t_ns: int, t_s: float) -> None:
+        """Publish as the node does: the warning first (when the gate says so), then the
+        coefficients, the forecast and the envelope."""
         for a in assessments:
             trace.add(a, t_s)
+            latched["ticks"] += 1
             if writer is None:
                 continue
+            if gate.should_publish(a):
+                publish_warning(status_message(warning_status(a, node, hw), hw), t_ns, t_s)
             label, data = multiarray_fields(a, "coefficients")
             writer.write(out_topics["coefficients"], t_ns, multiarray_message(label, data))
             label, data = multiarray_fields(a, "forecast")
             writer.write(out_topics["forecast"], t_ns, multiarray_message(label, data))
             writer.write(out_topics["envelope"], t_ns, envelope_message(a))
-            if gate.should_publish(a):
-                writer.write(out_topics["warning"], t_ns, status_message(warning_status(a, node)))
 
     total = sum(max(source.topic(t).message_count, 0) for t in read_topics)
-    clock = {"advance": -math.inf, "diagnostics": -math.inf}
+    clock = {"timer": -math.inf}
     # The node's clock runs on the stamps' time base (sim time); a bag's log time may not (a
     # recorder on wall time, stamps in sim time). The clock here is the log time plus the
     # median offset stamp - log time of the last stamped samples (0 for Float64 inputs, which
@@ -277,24 +288,53 @@ def _run(
             f"{what}: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
         ] += 1
 
+    def start(t_ns: int, t_s: float) -> None:
+        """The node latches a first status at start-up, before the first tick."""
+        if writer is None:
+            return
+        first = Assessment(
+            t_s,
+            Level.STALE,
+            "stale_input",
+            f"No assessment yet: waiting for the inputs ({', '.join(monitor.required_inputs)}).",
+        )
+        publish_warning(status_message(warning_status(first, node, hw), hw), t_ns, t_s)
+
     def on_clock(t_ns: int, t_s: float) -> None:
-        """Clock-driven work at bag time ``t_s``, after all the messages of that time: STALE
-        ticks for silent inputs (each forecast period), ``/diagnostics`` (1 Hz)."""
+        """The node's 1 Hz timer at bag time ``t_s``, after all the messages of that time:
+        ``Monitor.advance`` (STALE ticks for silent inputs), the latched warning again when
+        a second has passed without one, ``/diagnostics``."""
         t_clock = t_s + (statistics.median(offsets) if offsets else 0.0)
-        if t_clock >= clock["advance"]:
-            try:
-                ticks = monitor.advance(t_clock)
-            except Exception as exc:  # the monitor must not stop the replay
-                failed("Monitor.advance", exc)
-                ticks = []
-            if ticks:
-                emit(ticks, t_ns, t_s)
-            clock["advance"] = (math.floor(t_clock * rate) + 1) / rate
-        if t_clock >= clock["diagnostics"]:
-            if writer is not None:
-                statuses = diagnostic_statuses(monitor, t_clock, node)
-                writer.write(out_topics["diagnostics"], t_ns, diagnostic_array(statuses, t_clock))
-            clock["diagnostics"] = t_clock + DIAGNOSTICS_PERIOD_S
+        if t_clock < clock["timer"]:
+            return
+        clock["timer"] = t_clock + TIMER_PERIOD_S
+        try:
+            ticks = monitor.advance(t_clock)
+        except Exception as exc:  # the monitor must not stop the replay
+            failed("Monitor.advance", exc)
+            ticks = []
+        if ticks:
+            emit(ticks, t_ns, t_s)
+        if writer is None:
+            return
+        if not 0.0 <= t_clock - latched["t"] < WARNING_PERIOD_S - 1e-6:
+            publish_warning(latched["msg"], t_ns, t_clock)
+        statuses = diagnostic_statuses(monitor, t_clock, node)
+        statuses.append(
+            StatusFields(
+                Level.OK,
+                f"{node}: node",
+                f"replay, {latched['ticks']} ticks and {latched['warnings']} warnings published",
+                "",
+                (
+                    ("executor", "pitchstab_replay"),
+                    ("ticks_published", str(latched["ticks"])),
+                    ("warnings_published", str(latched["warnings"])),
+                    ("use_sim_time", "true"),
+                ),
+            )
+        )
+        writer.write(out_topics["diagnostics"], t_ns, diagnostic_array(statuses, t_clock, hw))
 
     progress = _Progress(source, total, options.progress)
     route: dict[str, tuple[bool, tuple[_Input, ...], Any]] = {}
@@ -310,6 +350,8 @@ def _run(
                 # the clock moves on: every message of the last log time has been pushed
                 if n_read:
                     on_clock(now_ns, now)
+                else:
+                    start(t_ns, ns_to_seconds(t_ns))
                 now_ns = t_ns
                 now = ns_to_seconds(t_ns)
             n_read += 1

@@ -20,8 +20,10 @@ in ``layout.dim[0].label``, never by index (DESIGN.md: fields may be added at th
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
+import signal
 import sys
 import threading
 import time
@@ -311,6 +313,8 @@ def event_line(e: WarningEvent, source: str) -> str:
 
 def status_line(state: WatchState) -> str:
     """One plain line of the current flight and stability state."""
+    if state.current_status is None and state.clock is None:
+        return f"waiting for {monitor_topic(state.monitor, 'warning')} (nothing received yet)"
     lvl = "—" if state.level is None else level_name(state.level)
     t = fmt_time(state.now, state.time_source) if state.clock is not None else "t=?"
     return (
@@ -661,39 +665,73 @@ def run_once(watch: WatchNode, executor: Any, timeout_s: float, out: TextIO) -> 
     return 1
 
 
-def run_live(watch: WatchNode, executor: Any, console: Console, plain: bool, period: float) -> int:
-    """Follow the monitor until Ctrl-C: rich Live on a terminal, plain lines otherwise."""
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+def start_spinner(executor: Any) -> threading.Thread:
+    """Spin ``executor`` in a daemon thread; the thread ends when the executor or context shuts
+    down (no traceback)."""
+    from rclpy.executors import ExternalShutdownException
+
+    def spin() -> None:
+        with contextlib.suppress(ExternalShutdownException):
+            executor.spin()
+
+    thread = threading.Thread(target=spin, name="pitchstab_watch_spin", daemon=True)
+    thread.start()
+    return thread
+
+
+def stop_spinner(executor: Any, spinner: threading.Thread | None, timeout_s: float = 2.0) -> None:
+    """Shut ``executor`` down and join its spin thread, before any node or context goes (a
+    thread still inside rclpy's wait at exit aborts the process)."""
+    executor.shutdown(timeout_sec=timeout_s)
+    if spinner is not None:
+        spinner.join(timeout=timeout_s)
+
+
+def run_live(
+    watch: WatchNode, spinner: threading.Thread, console: Console, plain: bool, period: float
+) -> int:
+    """Follow the monitor until Ctrl-C (or the spin ends): rich Live on a terminal, plain lines
+    otherwise. ``spinner`` is the thread spinning the watcher's executor."""
     if plain or not console.is_terminal:
         reporter = PlainReporter(watch.state, sys.stdout, period)
         with watch.lock:
             watch.state.on_event = reporter.event
             for e in watch.state.timeline:
                 reporter.event(e)
-        spinner.start()
-        while True:
+        while spinner.is_alive():
             time.sleep(0.2)
             with watch.lock:
                 reporter.tick()
+        return 0
     from rich.live import Live
 
-    spinner.start()
     with Live(console=console, refresh_per_second=4, transient=False) as live:
-        while True:
+        while spinner.is_alive():
             with watch.lock:
                 live.update(render(watch.state, height=console.height))
             time.sleep(0.25)
+    return 0
+
+
+def _raise_interrupt(_signum: int, _frame: Any) -> None:
+    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``pitchstab_watch``."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     raw = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(_strip_ros_args(raw))
-    rclpy.init(args=["pitchstab_watch", *raw])
+    # Ctrl-C and SIGTERM end the main loop, which then shuts everything down in order (also
+    # when started in the background, where SIGINT starts out ignored).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    rclpy.init(args=["pitchstab_watch", *raw], signal_handler_options=SignalHandlerOptions.NO)
     watch = None
+    spinner = None
     executor = SingleThreadedExecutor()
     try:
         state = WatchState(monitor=args.monitor)
@@ -703,11 +741,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         executor.add_node(watch.node)
         if args.once:
             return run_once(watch, executor, args.timeout, sys.stdout)
-        return run_live(watch, executor, Console(), args.plain, args.status_period)
+        spinner = start_spinner(executor)
+        return run_live(watch, spinner, Console(), args.plain, args.status_period)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
-        executor.shutdown(timeout_sec=1.0)
+        stop_spinner(executor, spinner)
         if watch is not None:
             watch.destroy()
         rclpy.try_shutdown()

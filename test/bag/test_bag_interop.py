@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import BARE_MCAPS, TOPIC_BAG_DIRS, assert_same, interop
+from bag_helpers import BARE_MCAPS, TOPIC_BAG_DIRS, assert_same, interop
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 

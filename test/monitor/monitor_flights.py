@@ -46,11 +46,14 @@ class Flight:
     beta: float
 
     def at(self, t: float) -> dict[str, float]:
-        """Truth interpolated (cubic-accurate enough for tests) at time t: nearest sample."""
+        """Truth at time t (must be a sample time of the truth grid)."""
         i = int(np.argmin(np.abs(self.t - t)))
         if abs(self.t[i] - t) > 1e-9:
             raise ValueError(f"no truth sample at t={t}")
-        return {k: float(getattr(self, k)[i]) for k in ("V", "y", "rho", "T", "V_dot", "rho_dot", "T_dot")}
+        return {
+            k: float(getattr(self, k)[i])
+            for k in ("V", "y", "rho", "T", "V_dot", "rho_dot", "T_dot")
+        }
 
 
 def straight_flight(
@@ -85,8 +88,14 @@ def straight_flight(
 
 
 def constant_acceleration_flight(
-    vehicle: physics.Vehicle, V0: float, A: float, y0: float, t_end: float, dt: float = 0.002,
-    rho0: float = RHO0, beta: float = BETA,
+    vehicle: physics.Vehicle,
+    V0: float,
+    A: float,
+    y0: float,
+    t_end: float,
+    dt: float = 0.002,
+    rho0: float = RHO0,
+    beta: float = BETA,
 ) -> Flight:
     """Level flight, V = V0 + A t exactly, constant density, thrust from Eq 8."""
     t = np.round(np.arange(0.0, t_end + 0.5 * dt, dt), 9)
@@ -96,8 +105,19 @@ def constant_acceleration_flight(
     T = physics.level_flight_thrust(vehicle, V, rho, A)
     mu0 = rho_c * vehicle.reference_area * vehicle.reference_length / (2 * vehicle.mass)
     T_dot = 2.0 * vehicle.mass * mu0 * vehicle.CD * V * A / vehicle.reference_length
-    return Flight(t, V, np.full_like(t, y0), rho, T, np.full_like(t, A), np.zeros_like(t),
-                  T_dot, 0.0, rho0, beta)
+    return Flight(
+        t,
+        V,
+        np.full_like(t, y0),
+        rho,
+        T,
+        np.full_like(t, A),
+        np.zeros_like(t),
+        T_dot,
+        0.0,
+        rho0,
+        beta,
+    )
 
 
 RATES = {"velocity": 50.0, "altitude": 50.0, "density": 50.0, "thrust": 50.0}

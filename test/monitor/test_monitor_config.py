@@ -162,7 +162,9 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
 
 
 def test_later_files_win_and_node_sections(tmp_path):
-    a = _write(tmp_path, "a.yaml", "/**:\n  ros__parameters:\n    forecast:\n      horizon_s: 4.0\n")
+    a = _write(
+        tmp_path, "a.yaml", "/**:\n  ros__parameters:\n    forecast:\n      horizon_s: 4.0\n"
+    )
     b = _write(
         tmp_path,
         "b.yaml",
@@ -183,7 +185,7 @@ def test_later_files_win_and_node_sections(tmp_path):
 
 
 def test_bad_files_name_the_file_and_key(tmp_path):
-    with pytest.raises(ConfigError, match="nope.yaml"):
+    with pytest.raises(ConfigError, match=r"nope\.yaml"):
         load_params_files([tmp_path / "nope.yaml"])
     bad = _write(tmp_path, "bad.yaml", "/**:\n  ros__parameters: [\n")
     with pytest.raises(ConfigError, match=r"bad\.yaml.*not valid YAML.*line"):
@@ -349,3 +351,10 @@ def test_stamp_to_seconds():
     from builtin_interfaces.msg import Time
 
     assert stamp_to_seconds(Time(sec=5, nanosec=250_000_000)) == 5.25
+
+
+def test_default_vehicle_is_the_shipped_finned_missile():
+    """The table's vehicle defaults describe config/vehicles/finned_missile.yaml."""
+    shipped = load_params_files([REPO / "config" / "vehicles" / "finned_missile.yaml"])
+    defaults = MonitorConfig.defaults().values
+    assert {k: defaults[k] for k in shipped} == shipped

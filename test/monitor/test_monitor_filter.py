@@ -1,4 +1,4 @@
-"""The filter: exact on polynomials, its documented lag, and its rate noise as least squares says."""
+"""The filter: exact on polynomials, its documented lag, its rate noise as least squares says."""
 
 from __future__ import annotations
 
@@ -46,13 +46,13 @@ def test_quadratic_filter_is_exact_on_polynomials():
     assert len(out) > 150
     for a in out:
         t = a.t
-        assert a.V == pytest.approx(V_of(t), rel=1e-12)
+        assert pytest.approx(V_of(t), rel=1e-12) == a.V
         assert a.V_dot == pytest.approx(5.0 + 0.6 * t, rel=1e-9)
         assert a.climb_rate == pytest.approx(50.0, rel=1e-9)
         assert a.altitude == pytest.approx(5000.0 + 50.0 * t, rel=1e-12)
         assert a.rho == pytest.approx(0.7 * math.exp(-0.002 * t), rel=1e-12)
         assert a.rho_dot == pytest.approx(-0.002 * a.rho, rel=1e-8)
-        assert a.T == pytest.approx(1000.0 + 10.0 * t, rel=1e-12)
+        assert pytest.approx(1000.0 + 10.0 * t, rel=1e-12) == a.T
         assert a.T_dot == pytest.approx(10.0, rel=1e-9)
 
 

@@ -122,8 +122,8 @@ def accel():
 def test_b_c_equal_the_core_without_noise(request, scenario, tol_bc):
     """Exact inputs: b, c within tol_bc relative (the quadratic filter is exact for the
     constant-acceleration flight; elsewhere the cubic term over the window is the residue)."""
-    cfg, fl, mon, out = request.getfixturevalue(scenario)
-    b, c, c_dot = truth_bc(cfg.vehicle, fl)
+    cfg, fl, _mon, out = request.getfixturevalue(scenario)
+    b, c, _c_dot = truth_bc(cfg.vehicle, fl)
     got = assessed(out)
     assert len(got) > 0.9 * len(out)
     for a in got:
@@ -142,7 +142,7 @@ def test_b_c_equal_the_core_without_noise(request, scenario, tol_bc):
 def test_c_dot_matches_finite_differences_of_the_true_c(request, scenario):
     """ċ (Eq 6 differentiated along the quadratic fits) against np.gradient of the core's c(t)
     on the 1-2 ms truth grid: within 0.5 % (+ 1e-3 of max |ċ|, for the zero crossings)."""
-    cfg, fl, mon, out = request.getfixturevalue(scenario)
+    cfg, fl, _mon, out = request.getfixturevalue(scenario)
     _b, _c, c_dot = truth_bc(cfg.vehicle, fl)
     scale = float(np.max(np.abs(c_dot)))
     for a in assessed(out):
@@ -223,7 +223,7 @@ def converged(out, fl, window_m):
 
 
 def test_descent_critical_altitude_within_20_m(probe):
-    cfg, fl, mon, out = probe
+    cfg, fl, _mon, out = probe
     ye, y18, ya = core_critical(cfg.vehicle, math.radians(-45.0))
     got = converged(out, fl, cfg.fit_window_m)
     assert len(got) > 50
@@ -236,7 +236,7 @@ def test_descent_critical_altitude_within_20_m(probe):
 
 
 def test_ascent_critical_altitude_within_20_m(ascent):
-    cfg, fl, mon, out = ascent
+    cfg, fl, _mon, out = ascent
     ye, yp, _ = core_critical(cfg.vehicle, math.radians(60.0))
     got = converged(out, fl, cfg.fit_window_m)
     assert len(got) > 100
@@ -282,7 +282,7 @@ def first(out, pred):
 
 
 def test_descent_warns_before_the_critical_altitude_and_errors_below_it(probe):
-    cfg, fl, mon, out = probe
+    cfg, fl, _mon, out = probe
     ye = core_critical(cfg.vehicle, math.radians(-45.0))[0]
     t_cross = float(np.interp(-ye, -fl.y, fl.t))  # y decreasing
     warn = first(out, lambda a: a.reason == "critical_altitude_ahead")
@@ -298,7 +298,7 @@ def test_descent_warns_before_the_critical_altitude_and_errors_below_it(probe):
 
 
 def test_ascent_warns_before_the_critical_altitude_and_errors_when_the_envelope_grows(ascent):
-    cfg, fl, mon, out = ascent
+    cfg, fl, _mon, out = ascent
     ye = core_critical(cfg.vehicle, math.radians(60.0))[0]
     t_cross = float(np.interp(ye, fl.y, fl.t))
     warn = first(out, lambda a: a.reason == "critical_altitude_ahead")
@@ -314,7 +314,7 @@ def test_ascent_warns_before_the_critical_altitude_and_errors_when_the_envelope_
 
 
 def test_slender_descent_stays_damped(slender):
-    cfg, fl, mon, out = slender
+    _cfg, _fl, _mon, out = slender
     got = assessed(out)
     assert got and all(a.level is Level.OK for a in got)
     assert {a.reason for a in got} <= {"ok", "marginal_damping"}
@@ -379,7 +379,9 @@ def test_measured_alpha_scales_the_envelope_and_scores_the_forecast():
     fl = constant_acceleration_flight(veh, 300.0, 20.0, 3000.0, 10.0)
     t_al, al = integrate_alpha(veh, 0.0, 300.0, 3000.0, 0.0, 10.0, A=20.0, alpha0=0.02, n=5001)
     ss = samples(fl)
-    alpha = [Sample(float(t), Signal.ALPHA, float(x)) for t, x in zip(t_al[::10], al[::10])]
+    alpha = [
+        Sample(float(t), Signal.ALPHA, float(x)) for t, x in zip(t_al[::10], al[::10], strict=True)
+    ]
     merged = sorted(ss + alpha, key=lambda s: (s.t, s.signal.value))
     _mon, out = run(cfg, merged)
     got = assessed(out)

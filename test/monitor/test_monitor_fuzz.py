@@ -46,13 +46,21 @@ CONFIGS = [
         {"inputs.thrust.required": False, "inputs.filter_degree": 1, "forecast.rate_hz": 25.0}
     ),
     config_from_parameters(
-        {"flight.flight_path_angle": -0.5, "atmosphere.scale_height": 7200.0,
-         "warnings.debounce_s": 0.0, "inputs.stale_timeout_s": 0.2}
-    ),  # fmt: skip
+        {
+            "flight.flight_path_angle": -0.5,
+            "atmosphere.scale_height": 7200.0,
+            "warnings.debounce_s": 0.0,
+            "inputs.stale_timeout_s": 0.2,
+        }
+    ),
     config_from_parameters(
-        {"vehicle.Cm_alpha": 0.3, "vehicle.CD": 0.0, "vehicle.Cm_q": -2000.0,
-         "inputs.reset_jump_s": 0.05}
-    ),  # fmt: skip
+        {
+            "vehicle.Cm_alpha": 0.3,
+            "vehicle.CD": 0.0,
+            "vehicle.Cm_q": -2000.0,
+            "inputs.reset_jump_s": 0.05,
+        }
+    ),
 ]
 SIGNALS = list(Signal)
 NOMINAL = {
@@ -75,7 +83,7 @@ def check(a: Assessment, cfg) -> None:
     assert a.reason in REASONS, a.reason
     assert isinstance(a.regime, Regime)
     assert isinstance(a.message, str) and a.message
-    for name, f in a.__dataclass_fields__.items():
+    for name, _f in a.__dataclass_fields__.items():
         v = getattr(a, name)
         if isinstance(v, float):
             assert not math.isinf(v), (name, v)
@@ -87,7 +95,7 @@ def check(a: Assessment, cfg) -> None:
     if a.envelope.size:
         bad = ~np.isfinite(a.envelope)
         if bad.any():  # NaN only from where c turns <= 0 on: a suffix
-            assert bad[int(np.argmax(bad)):].all()
+            assert bad[int(np.argmax(bad)) :].all()
         assert np.all(a.envelope[~bad] >= 0.0)
     if a.level is not Level.STALE:
         for name in ("b", "c", "c_dot", "sonin_indicator", "mu", "V", "V_dot", "altitude",
@@ -128,18 +136,20 @@ def generated_events(rng: np.random.Generator, bad_rate: float, n: int = 320) ->
     state = {s: rng.uniform(*NOMINAL[s]) for s in SIGNALS}
     t = float(rng.uniform(0.0, 50.0))
     events: list = []
-    active = [s for s in SIGNALS if rng.random() < 0.9]
-    for _ in range(n):
+    active = [s for s in SIGNALS if rng.random() < 0.97]  # sometimes an input never comes
+    for i in range(n):
         u = rng.random()
-        if u < 0.01:
+        if u < 0.003:
             t = max(0.0, t - float(rng.uniform(0.0, 30.0)))  # sim reset (or small step back)
-        elif u < 0.02:
-            t += float(rng.uniform(1.0, 20.0))  # a gap
-        elif u < 0.05:
+        elif u < 0.006:
+            t += float(rng.uniform(1.0, 6.0))  # a gap
+        elif u < 0.03:
             pass  # a duplicate stamp
         else:
-            t += float(rng.exponential(0.01))
-        sig = active[int(rng.integers(len(active)))] if active else Signal.VELOCITY
+            t += float(rng.exponential(0.008))
+        # Mostly round robin (all inputs flow), sometimes a random one (bursts, starvation).
+        k = i if rng.random() < 0.8 else int(rng.integers(7))
+        sig = active[k % len(active)] if active else Signal.VELOCITY
         lo, hi = NOMINAL[sig]
         state[sig] = float(np.clip(state[sig] + rng.normal(0, 0.01 * (hi - lo)), lo, hi))
         val = state[sig]
@@ -149,7 +159,7 @@ def generated_events(rng: np.random.Generator, bad_rate: float, n: int = 320) ->
         if rng.random() < 0.02 * bad_rate:
             stamp = [math.nan, -1.0, math.inf, 1e12][int(rng.integers(4))]
         events.append(Sample(stamp, sig, val))
-        if rng.random() < 0.04:
+        if rng.random() < 0.01:
             events.append(float(t + rng.uniform(-1.0, 3.0)))
     return events
 

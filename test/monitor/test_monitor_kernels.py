@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pitchstab_ros import physics
-from pitchstab_ros.monitor import _kernels as K
+from pitchstab_ros.monitor import _kernels as K  # noqa: N812
 
 RTOL = 1e-12
 
@@ -133,7 +133,19 @@ def test_indicators_and_wkb_equal_physics():
     bd = 0.05 * np.cos(t)
     om2 = c - 0.25 * b * b - 0.5 * bd
     _close(np.exp(K.wkb_log_envelope(t, b, c)), physics.wkb_envelope(t, b, c))
+    _close(np.exp(K.wkb_log_envelope(t, b, c, float(t[1] - t[0]))), physics.wkb_envelope(t, b, c))
     _close(np.exp(K.wkb_log_envelope(t, b, om2)), physics.wkb_envelope(t, b, c, b_dot=bd))
+
+
+def test_density_from_pressure_temperature_equals_physics():
+    rng = np.random.default_rng(9)
+    p = rng.uniform(1.0, 1.2e5, 40)
+    T = rng.uniform(-120.0, 60.0, 40)
+    want = np.log(physics.density_from_pressure_temperature(p, T))
+    got = [
+        K.log_density_from_pressure_temperature(math.log(a), b) for a, b in zip(p, T, strict=True)
+    ]
+    _close(got, want)
 
 
 def test_coasting_wkb_envelope_is_the_liouville_form_of_eq10():
@@ -142,7 +154,7 @@ def test_coasting_wkb_envelope_is_the_liouville_form_of_eq10():
     Y = np.linspace(2.0, 4.0, 400)  # descent: any monotonic direction works
     x = np.exp(-Y)
     B, C, Bd = 2 * k1 * x, k2 * x + k3 * x * x, -2 * k1 * x  # Eq 10 coefficients and dB/dY
-    lnE, Q = K.coasting_log_envelope(x, k1, k2, k3)
+    lnE, _Q = K.coasting_log_envelope(x, k1, k2, k3)
     want = physics.wkb_envelope(Y, B, C, b_dot=Bd)
     got = np.exp(lnE - lnE[0])
     assert np.max(np.abs(got / want - 1.0)) < 1e-5  # trapezoid of ∫B dY vs the exact integral

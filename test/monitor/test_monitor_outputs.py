@@ -112,7 +112,9 @@ def test_diagnostic_statuses_per_input_then_stability():
     ]
     by = {s.name: s for s in sts}
     assert by["mon: velocity input"].level is Level.OK
-    assert by["mon: thrust input"].level is Level.STALE and "silent" in by["mon: thrust input"].message
+    assert (
+        by["mon: thrust input"].level is Level.STALE and "silent" in by["mon: thrust input"].message
+    )
     vals = dict(by["mon: density input"].values)
     assert vals["rejected"] == "1" and vals["rejected.non_positive"] == "1"
     assert abs(float(vals["rate_hz"]) - 50.0) < 1e-6

@@ -6,6 +6,7 @@ state is exactly what it would have been without it.
 
 from __future__ import annotations
 
+import itertools
 import math
 import random
 import tracemalloc
@@ -66,9 +67,9 @@ def flight():
 
 @pytest.fixture(scope="module")
 def clean(flight):
-    cfg, fl = flight
-    return samples(fl, rates={"velocity": 50.0, "altitude": 40.0, "density": 25.0,
-                              "thrust": 20.0}, offsets={"altitude": 0.011, "density": 0.007})  # fmt: skip
+    _cfg, fl = flight
+    rates = {"velocity": 50.0, "altitude": 40.0, "density": 25.0, "thrust": 20.0}
+    return samples(fl, rates=rates, offsets={"altitude": 0.011, "density": 0.007})
 
 
 def feed(mon, ss):
@@ -227,7 +228,7 @@ def test_sim_reset_clears_the_state(flight, clean):
     mon = Monitor(cfg)
     feed(mon, first)
     # A straggler of the old run arrives right after the reset sample of another input.
-    seq = [second[0], Sample(7.99, Y, 22000.0)] + second[1:]
+    seq = [second[0], Sample(7.99, Y, 22000.0), *second[1:]]
     out = feed(mon, seq)
     fresh = feed(Monitor(cfg), second)
     assert [key(a) for a in out] == [key(a) for a in fresh]
@@ -293,7 +294,7 @@ def test_memory_is_bounded():
     assert grown < 50_000, grown  # bytes, over 74k more samples and 24 s more of ticks
     for ch in mon._channels.values():
         assert ch.n <= 2 * CHANNEL_CAPACITY and len(ch.ts) == ch.n
-    assert len(mon._hist) <= 256
+    assert mon._hist_y.size <= 256
 
 
 # ------------------------------------------------------------------ physics edge cases
@@ -376,3 +377,31 @@ def test_reconfigure_keeps_running(flight, clean):
     assert out2[0].t > out[-1].t
     assert all(a.envelope.size in (0, 20) for a in out2)
     assert mon.internal_errors == 0
+
+
+def test_regime_hysteresis_does_not_chatter():
+    """Climb angle wandering around regime.min_climb_angle (0.05 rad ± 0.006) and thrust/drag
+    around regime.coasting_thrust_ratio (0.05 ± 0.02): at most one change of regime each."""
+    cfg = config_from_parameters({})
+    veh = cfg.vehicle
+    ss = []
+    y = 3000.0
+    for k in range(0, 40 * 50 + 1):
+        t = k / 50.0
+        Vt = 300.0
+        gam = 0.05 + 0.006 * math.sin(2 * math.pi * t / 3.0)
+        rho = 0.9 * math.exp(-y / 7000.0)
+        drag = 0.5 * rho * Vt * Vt * veh.reference_area * veh.CD
+        thrust = drag * (0.05 + 0.02 * math.sin(2 * math.pi * t / 2.3))
+        ss += [
+            Sample(t, V, Vt),
+            Sample(t, Y, y),
+            Sample(t, D, rho),
+            Sample(t, T, thrust),
+        ]
+        y += Vt * math.sin(gam) / 50.0
+    out = [a for a in feed(Monitor(cfg), ss) if a.level is not Level.STALE]
+    regimes = [a.regime for a in out]
+    changes = sum(1 for a, b in itertools.pairwise(regimes) if a is not b)
+    assert len(out) > 300
+    assert changes <= 2, changes

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import VEHICLE, entry_flight, run_cli, write_float64_bag
+from replay_helpers import VEHICLE, entry_flight, run_cli, write_float64_bag
 from rosbags.highlevel import AnyReader
 
 from pitchstab_ros.bag import BagWriter, make_message, open_bag
@@ -116,10 +116,12 @@ def test_replay_equals_the_monitor_fed_directly(flight_bag: Path, tmp_path: Path
         assert all(_same(x, y) for x, y in zip(data, f.data.tolist(), strict=True))
         assert e.joint_names == ["alpha_envelope"]
         assert e.header.stamp.sec + e.header.stamp.nanosec * 1e-9 == pytest.approx(a.t, abs=1e-9)
-    # warnings: every change of level or reason is published, in order
-    levels = [
-        (m.msg.level, m.msg.values[1].value) for m in res.messages(["/pitchstab_monitor/warning"])
-    ]
+    # warnings: a first latched status, then every change of level or reason, in order (and
+    # again at least once a second: consecutive repeats are dropped for the comparison)
+    warnings = [m.msg for m in res.messages(["/pitchstab_monitor/warning"])]
+    assert warnings[0].level == 3 and warnings[0].message.startswith("No assessment yet")
+    assert {w.hardware_id for w in warnings} == {"reentry_probe"}  # the vehicle, as the node
+    levels = [(w.level, w.values[1].value) for w in warnings[1:]]
     changes = []
     for a in expected:
         key = (int(a.level), a.reason)
@@ -133,7 +135,7 @@ def test_replay_equals_the_monitor_fed_directly(flight_bag: Path, tmp_path: Path
     span = (res.end_ns - res.start_ns) * 1e-9
     assert abs(len(diags) - span) <= 2
     names = [s.name for s in diags[-1].msg.status]
-    assert names[-1] == "pitchstab_monitor: stability"
+    assert names[-2:] == ["pitchstab_monitor: stability", "pitchstab_monitor: node"]
     assert {"pitchstab_monitor: velocity input", "pitchstab_monitor: thrust input"} <= set(names)
 
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import INTEROP, run_cli
 from mcap.reader import make_reader
+from replay_helpers import INTEROP, run_cli
 
 TOPIC_BAGS = [
     "bag_with_topics_and_service_events",

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import REPO, VEHICLE, write_float64_bag
+from replay_helpers import REPO, VEHICLE, write_float64_bag
 
 from pitchstab_ros.bag import open_bag
 

@@ -128,7 +128,8 @@ class NodeProcess:
         return self.proc.poll() is None
 
     def log(self) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors="replace")
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
@@ -171,14 +172,6 @@ class Probe:
                 return False
             self.executor.spin_once(timeout_sec=min(0.05, left))
         return True
-
-    def drain(self, max_callbacks: int = 10000) -> None:
-        """Run the callbacks that are ready now (without waiting)."""
-        for _ in range(max_callbacks):
-            before = time.monotonic()
-            self.executor.spin_once(timeout_sec=0.0)
-            if time.monotonic() - before < 1e-5:
-                break
 
     def call(self, client: Any, request: Any, timeout: float = 10.0) -> Any:
         """Call a service and return the response (fails the test on a timeout)."""

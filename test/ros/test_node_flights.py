@@ -60,9 +60,9 @@ from pitchstab_ros.monitor import (
     FORECAST_LABELS,
     Monitor,
     Sample,
-    Signal,
     config_from_parameters,
     load_params_files,
+    sample_from_message,
 )
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(300)]
@@ -202,7 +202,6 @@ class Driven:
         p = float(s.pressure[0])
         g = self.flight.gamma0
         stamp = stamp_ns(t_ns)
-        t_s = stamp.sec + stamp.nanosec * 1e-9
         values = {
             "velocity": V,
             "altitude": y,
@@ -245,7 +244,7 @@ class Driven:
                     msg.temperature = TEMPERATURE_C
                 elif msgtype.endswith("WrenchStamped"):
                     msg.wrench.force.x = T
-                self.samples.append(Sample(t_s, Signal(name), float(v)))
+                self.samples.append(sample_from_message(name, msgtype, msg, math.nan))
             self.pubs[name].publish(msg)
 
 
@@ -318,6 +317,20 @@ class Run:
         assert self.probe.spin_until(
             lambda: all(d.warnings for d in self.nodes.values()), DISCOVERY_TIMEOUT_S
         )
+        # Start the sim clock, and wait until every node runs on it (its diagnostics timer fires
+        # on the first /clock): Float64 samples are stamped with the node clock on arrival.
+        self.clock_pub.publish(Clock(clock=stamp_ns(T0_NS)))
+
+        def on_sim_time() -> bool:
+            names = {
+                st.name.partition(": ")[0]
+                for a in self.diagnostics
+                if a.header.stamp.sec >= T0_NS // 1_000_000_000
+                for st in a.status
+            }
+            return all(d.proc.name in names for d in self.nodes.values())
+
+        assert self.probe.spin_until(on_sim_time, DISCOVERY_TIMEOUT_S), "nodes not on sim time"
 
     def clock_ns(self, i: int) -> int:
         return T0_NS + i * DT_NS
@@ -360,7 +373,6 @@ class Run:
             raise AssertionError(
                 f"lockstep lost at {last_s:.2f} s: want {want}, got {counts}\n{logs}"
             )
-        self.probe.drain()
 
     def close(self) -> None:
         for d in self.nodes.values():
@@ -481,9 +493,9 @@ def test_stale_when_an_input_stops(run):
     assert "thrust" in message
     assert t_first - t_stop <= 1.0 + 2.0 / TICK_HZ + 1e-6  # inputs.stale_timeout_s + 2 ticks
     assert d.warnings[-1].level == DiagnosticStatus.STALE
-    # Before the stop the constant-acceleration flight was OK, on sim time (not wall time).
+    # Up to the stale timeout after the stop the flight was OK, on sim time (not wall time).
     ok = [(t, r) for t, lvl, r, _ in d.warning_events() if lvl == DiagnosticStatus.OK]
-    assert ok and all(1000.0 <= t <= t_stop for t, _ in ok)
+    assert ok and all(1000.0 <= t <= t_stop + 1.0 + 1e-6 for t, _ in ok)
     kv = key_values(next(w for w in d.warnings if w.level == DiagnosticStatus.OK))
     assert kv["regime"] == "constant_acceleration"
 
@@ -591,7 +603,8 @@ def test_bad_samples_are_counted_and_the_node_keeps_running(run):
     run.probe.spin_until(lambda: False, 0.2)
     name = f"{d.proc.name}: velocity input"
     last = [st for a in run.diagnostics for st in a.status if st.name == name][-1]
-    assert int(key_values(last).get("rejected.nan", "0")) >= 40
+    # Float64 inputs go out once per tick: 10 NaN velocities in that second.
+    assert int(key_values(last).get("rejected.nan", "0")) == round(TICK_HZ)
 
 
 def test_clean_exit_on_sigint_and_sigterm(run):

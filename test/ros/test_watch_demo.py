@@ -166,14 +166,16 @@ def test_demo_runs_the_loop_over_dds_and_reports_the_warnings_and_the_onset(tmp_
     out = proc.stdout
     assert "Summary: reentry_probe" in out
     # The warnings as raised, with sim time and altitude, WARN first and ERROR later.
-    warn = _field(r"^  first WARN: t=([\d.]+) s, alt ([\d.,]+) km, lead time ([\d.]+) s (\w+)", out)
-    err = _field(r"^  first ERROR: t=([\d.]+) s, alt ([\d.,]+) km, lead time ([\d.]+) s (\w+)", out)
+    warn = _field(
+        r"^  first WARN: t=([\d.]+) s, alt ([\d.,]+) km, lead time ([\d.]+) s before", out
+    )
+    err = _field(r"^  first ERROR: t=([\d.]+) s, alt ([\d.,]+) km, (?:lead time )?([\d.]+) s", out)
     assert re.search(r"^    t=\s*[\d.]+ s  alt\s+[\d.,]+ km  WARN ", out, re.MULTILINE)
     assert re.search(r"^    t=\s*[\d.]+ s  alt\s+[\d.,]+ km  ERROR ", out, re.MULTILINE)
     onset = _field(r"^  true α envelope starts to grow at t=([\d.]+) s, alt ([\d.,]+) km", out)
     t_on, t_warn, t_err = float(onset[1]), float(warn[1]), float(err[1])
     assert t_warn < t_err
-    assert warn[4] == "before", "the first WARN must come before the true envelope growth"
+    assert t_warn < t_on, "the first WARN must come before the true envelope growth"
     assert float(warn[3]) == pytest.approx(t_on - t_warn, abs=0.011)
     assert float(err[3]) == pytest.approx(abs(t_on - t_err), abs=0.011)
     # Altitudes descend with time in a re-entry.

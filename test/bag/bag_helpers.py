@@ -1,4 +1,4 @@
-"""Shared helpers for the bag tests: the interop bags, message comparison, test bags."""
+"""Shared helpers for the bag tests: the interop bags, message comparison."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-INTEROP = Path(__file__).resolve().parents[3] / "shared" / "interop" / "rosbag2"
-if not INTEROP.exists():  # run from another checkout: fall back to the shared location
-    INTEROP = Path("/work/shared/interop/rosbag2")
+# Real bags written by rosbag2 itself, copied unchanged from ../shared/interop/rosbag2 (see
+# test/data/rosbag2/PROVENANCE.md), so a clean clone tests them without the shared folder.
+INTEROP = Path(__file__).resolve().parents[1] / "data" / "rosbag2"
 
 # Bags of topics (directories and bare files) and the one negative case.
 TOPIC_BAG_DIRS = [

@@ -1,0 +1,153 @@
+"""Cost of the monitor core: push() per sample and the forecast tick, per regime (printed).
+
+    .venv/bin/python bench/bench_monitor.py [--repeat N]
+
+Synthetic telemetry (test/monitor/monitor_flights.py) at 50-100 Hz per input is pushed through
+Monitor.push(); every push is timed with perf_counter_ns. "sample" is a push that completed no
+tick; "tick" is a push that completed exactly one tick (the push plus the whole forecast tick:
+fits, coefficients, regime, critical altitudes, the 200-point envelope, the level). The numpy
+baseline (np.exp on 200 points) in the same run says how fast this machine is.
+Targets (issue 3): push a few µs per sample; tick with a 200-point envelope <= 100 µs median.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "monitor"))
+
+from monitor_flights import (
+    RATES,
+    Sample,
+    Signal,
+    config_for,
+    constant_acceleration_flight,
+    samples,
+    straight_flight,
+)
+
+from pitchstab_ros import physics
+from pitchstab_ros.monitor import Level, Monitor, config_from_parameters
+
+LIGHT = {
+    "vehicle.mass": 100.0,
+    "vehicle.pitch_inertia": 40.0,
+    "vehicle.reference_area": 0.0314,
+    "vehicle.reference_length": 2.0,
+    "vehicle.CL_alpha": 10.0,
+    "vehicle.CD": 0.3,
+    "vehicle.Cm_alpha": -4.0,
+    "vehicle.Cm_alphadot": -0.2,
+    "vehicle.Cm_q": -0.5,
+}
+
+
+def scenarios():
+    fast = {k: 100.0 for k in RATES}
+    cfg = config_for("finned_missile", **{"inputs.thrust.required": False})
+    fl = straight_flight(cfg.vehicle, 1500.0, 10000.0, math.radians(60.0), 40.0)
+    yield (
+        "coasting ascent (finned, 3 inputs 50 Hz)",
+        cfg,
+        samples(fl, signals=("velocity", "altitude", "density")),
+    )
+    cfg = config_for("reentry_probe", **{"inputs.filter_window_s": 0.2})
+    fl = straight_flight(cfg.vehicle, 6000.0, 60000.0, math.radians(-45.0), 20.0, dt=0.001)
+    yield "coasting descent (probe, 4 inputs 100 Hz)", cfg, samples(fl, rates=fast)
+    cfg = config_for("slender_reentry", **{"inputs.filter_window_s": 0.3})
+    fl = straight_flight(cfg.vehicle, 5000.0, 50000.0, math.radians(-60.0), 11.0, dt=0.001)
+    yield "coasting descent (slender, 4 inputs 100 Hz)", cfg, samples(fl, rates=fast)
+    cfg = config_from_parameters(LIGHT)
+    fl = constant_acceleration_flight(cfg.vehicle, 300.0, 20.0, 3000.0, 40.0)
+    yield "constant acceleration (4 inputs 50 Hz)", cfg, samples(fl)
+    fl = straight_flight(cfg.vehicle, 400.0, 2000.0, math.radians(30.0), 40.0, thrust=2500.0)
+    yield "general, powered climb (4 inputs 50 Hz)", cfg, samples(fl)
+    cfg = config_from_parameters({**LIGHT, "atmosphere.source": "standard"})
+    yield (
+        "general, standard atmosphere (3 inputs)",
+        cfg,
+        [s for s in samples(fl) if s.signal is not Signal.DENSITY],
+    )
+    cfg = config_from_parameters({**LIGHT, "atmosphere.source": "pressure_temperature"})
+    ss = [s for s in samples(fl) if s.signal is not Signal.DENSITY]
+    Tk, p, _rho = physics.standard_atmosphere(fl.y)
+    for i in range(0, fl.t.size, 10):
+        ss += [
+            Sample(float(fl.t[i]), Signal.PRESSURE, float(p[i])),
+            Sample(float(fl.t[i]), Signal.TEMPERATURE, float(Tk[i] - 273.15)),
+        ]
+    ss.sort(key=lambda s: s.t)
+    yield "general, pressure + temperature (5 inputs)", cfg, ss
+
+
+def measure(cfg, ss, repeat):
+    per_sample, per_tick, cpu_tick = [], [], []
+    regimes: dict[str, int] = {}
+    for _ in range(repeat):
+        mon = Monitor(cfg)
+        push = mon.push
+        clock = time.perf_counter_ns
+        cpu = time.thread_time_ns
+        gc.collect()
+        for s in ss:
+            c0 = cpu()
+            t0 = clock()
+            out = push(s)
+            dt = clock() - t0
+            dc = cpu() - c0
+            if not out:
+                per_sample.append(dt)
+            elif len(out) == 1 and out[0].level is not Level.STALE:
+                per_tick.append(dt)
+                cpu_tick.append(dc)
+                regimes[out[0].regime.value] = regimes.get(out[0].regime.value, 0) + 1
+    return (
+        np.array(per_sample) / 1e3,
+        np.array(per_tick) / 1e3,
+        np.array(cpu_tick) / 1e3,
+        regimes,
+    )
+
+
+def baseline() -> float:
+    x = np.linspace(0.0, 1.0, 200)
+    n = 20000
+    t0 = time.perf_counter_ns()
+    for _ in range(n):
+        np.exp(x)
+    return (time.perf_counter_ns() - t0) / n / 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each flight (default 3)")
+    args = ap.parse_args()
+    print(f"numpy baseline: np.exp on 200 points {baseline():.2f} µs")
+    print(
+        f"{'scenario':44s} {'regime seen':22s} {'sample wall µs':>17s} {'tick wall µs':>17s}"
+        f" {'tick CPU µs':>17s}"
+    )
+    print(f"{'':44s} {'':22s}" + f" {'median':>8s} {'p99':>8s}" * 3)
+    for name, cfg, ss in scenarios():
+        ps, pt, ct, regimes = measure(cfg, ss, args.repeat)
+        seen = ",".join(f"{k}" for k, _v in sorted(regimes.items(), key=lambda kv: -kv[1]))
+        print(
+            f"{name:44s} {seen[:22]:22s} {np.median(ps):8.2f} {np.percentile(ps, 99):8.2f}"
+            f" {np.median(pt):8.1f} {np.percentile(pt, 99):8.1f}"
+            f" {np.median(ct):8.1f} {np.percentile(ct, 99):8.1f}"
+        )
+    print(
+        f"(forecast.points = {cfg.points}; {args.repeat} runs each; wall = perf_counter, "
+        "CPU = thread_time: the CPU column is unaffected by other processes on the machine)"
+    )
+
+
+if __name__ == "__main__":
+    main()

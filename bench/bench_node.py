@@ -1,0 +1,518 @@
+"""Benchmark of the monitor node over DDS (loopback): input throughput and warning latency.
+
+Prints figures; never collected by pytest. Each part runs real processes:
+
+1. Throughput. A publisher process sends std_msgs/Float64 on the 4 inputs of the default
+   configuration (velocity, altitude, density, thrust), round robin, (a) as fast as it can and
+   (b) at 4 x 1 kHz. The subscriber is, alternately, a bare rclpy process (4 subscriptions with the
+   node's input QoS, EventsExecutor spun the same way, a callback that only counts) and the
+   monitor node (shipped config + finned missile). Both report their received counts on
+   /diagnostics once a second; the sustained rate is the count increase over the publisher's
+   window. The ratio node / bare is the figure (target >= 0.8).
+2. Warning latency. The node runs the 4 stamped inputs of a pressure/temperature configuration
+   (TwistStamped velocity, PointStamped altitude, FluidPressure, Temperature; thrust not used) at
+   4 x 1 kHz, paced on absolute deadlines, in a flight whose speed alternates hold, decelerate,
+   hold, accelerate every 0.1 s, so the level changes (OK <-> ERROR "envelope growing") about 10
+   times a second (50 Hz ticks, 0.05 s filter, no debounce). A receiver process records the
+   arrival of every ~/warning and of the ~/envelope that follows it (its header.stamp is the tick
+   time t_k). Tick k is completed by the round of the first stamp >= t_k, whose last message
+   (velocity) the publisher timestamped just before publishing it; latency = warning arrival -
+   that send time, on CLOCK_MONOTONIC (system wide). Reported: p50/p99/max over the level
+   changes (target p99 <= 2 ms), and over every warning published.
+
+Run:  .venv/bin/python bench/bench_node.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "config"
+INPUTS4 = ("velocity", "altitude", "density", "thrust")
+LAT_INPUTS = ("pressure", "temperature", "altitude", "velocity")  # velocity last: it completes
+LAT_RATE_HZ = 1000.0
+LAT_TICK_HZ = 50.0
+LAT_V0, LAT_DECEL, LAT_Y = 600.0, 100.0, 30000.0  # m/s, m/s^2, m
+LAT_PERIOD = 0.4  # s: hold, decelerate, hold, accelerate, 0.1 s each
+TEMPERATURE_C = 15.0
+
+
+# ---------------------------------------------------------------------------- common helpers
+def _env() -> dict[str, str]:
+    env = os.environ.copy()
+    env.setdefault("ROS_DOMAIN_ID", str(101 + os.getpid() % 100))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="pitchstab_bench_log_"))
+    return env
+
+
+def _spawn(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
+    f = open(log, "w")  # noqa: SIM115 - the child owns it
+    return subprocess.Popen(args, env=env, stdout=f, stderr=subprocess.STDOUT, cwd=REPO)
+
+
+def _me(role: str, *extra: str) -> list[str]:
+    return [sys.executable, str(Path(__file__).resolve()), "--role", role, *extra]
+
+
+def _node_cmd(files: list[Path], extra: list[str] = ()) -> list[str]:
+    cmd = [sys.executable, "-m", "pitchstab_ros.ros.node", "--ros-args"]
+    for f in files:
+        cmd += ["--params-file", str(f)]
+    return cmd + list(extra)
+
+
+def _stop(p: subprocess.Popen) -> None:
+    if p.poll() is None:
+        p.send_signal(2)
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(5)
+
+
+def _wait_matched(node, pubs, timeout: float = 30.0) -> None:
+    import rclpy
+
+    deadline = time.monotonic() + timeout
+    while any(p.get_subscription_count() < 1 for p in pubs):
+        if time.monotonic() > deadline:
+            raise SystemExit("publisher: no subscriber matched")
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def _pct(x: np.ndarray, q: float) -> float:
+    return float(np.percentile(x, q)) if x.size else math.nan
+
+
+# ---------------------------------------------------------------------------- child roles
+def role_blast(args) -> None:
+    """Publish Float64 round robin on the 4 inputs, as fast as possible or at --rate per topic."""
+    import rclpy
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+
+    from pitchstab_ros.ros.qos import INPUT_QOS
+
+    rclpy.init()
+    node = rclpy.create_node("bench_blaster")
+    pubs = [node.create_publisher(Float64, n, INPUT_QOS) for n in INPUTS4]
+    values = {"velocity": 600.0, "altitude": 30000.0, "density": 0.0168, "thrust": 0.0}
+    raw = [serialize_message(Float64(data=values[n])) for n in INPUTS4]
+    _wait_matched(node, pubs)
+    time.sleep(1.0)  # let the subscriber's first diagnostics go out (baseline count)
+    n = 0
+    t0 = time.monotonic()
+    print(f"START {time.monotonic_ns()}", flush=True)
+    end = t0 + args.duration
+    if args.rate > 0:
+        period = 1.0 / args.rate
+        k = 0
+        while True:
+            deadline = t0 + k * period
+            now = time.monotonic()
+            if now >= end:
+                break
+            if deadline > now:
+                time.sleep(deadline - now)
+            for p, m in zip(pubs, raw, strict=True):
+                p.publish(m)
+            n += 4
+            k += 1
+    else:
+        while time.monotonic() < end:
+            for _ in range(100):
+                for p, m in zip(pubs, raw, strict=True):
+                    p.publish(m)
+            n += 400
+    dt = time.monotonic() - t0
+    print(f"END {time.monotonic_ns()} {json.dumps({'sent': n, 'seconds': dt})}", flush=True)
+    time.sleep(1.5)  # the subscriber's last diagnostics
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def role_bare(args) -> None:
+    """The baseline: 4 subscriptions with the node's input QoS, EventsExecutor, count only; the
+    counts go to /diagnostics once a second like the node's own status."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from std_msgs.msg import Float64
+
+    from pitchstab_ros.ros.node import spin_until_shutdown
+    from pitchstab_ros.ros.qos import INPUT_QOS
+
+    rclpy.init()
+    node = rclpy.create_node("bare_subscriber")
+    counts = dict.fromkeys(INPUTS4, 0)
+
+    def make(name):
+        def cb(_msg):
+            counts[name] += 1
+
+        return cb
+
+    for n in INPUTS4:
+        node.create_subscription(Float64, n, make(n), INPUT_QOS)
+    pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+    def report():
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name="bare_subscriber: node")
+        st.values = [KeyValue(key=f"received.{k}", value=str(v)) for k, v in counts.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = node.get_clock().now().to_msg()
+        pub.publish(arr)
+
+    node.create_timer(1.0, report)
+    ex = EventsExecutor()
+    ex.add_node(node)
+    try:
+        spin_until_shutdown(ex)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _lat_speed(tau: float) -> float:
+    n, ph = divmod(tau, LAT_PERIOD)
+    q = LAT_PERIOD / 4
+    if ph < q:
+        return LAT_V0
+    if ph < 2 * q:
+        return LAT_V0 - LAT_DECEL * (ph - q)
+    if ph < 3 * q:
+        return LAT_V0 - LAT_DECEL * q
+    return LAT_V0 - LAT_DECEL * q + LAT_DECEL * (ph - 3 * q)
+
+
+def role_flight(args) -> None:
+    """Publish the latency flight at 4 x 1 kHz on absolute deadlines; save send times."""
+    import rclpy
+    from geometry_msgs.msg import PointStamped, TwistStamped
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import FluidPressure, Temperature
+
+    from pitchstab_ros import physics
+    from pitchstab_ros.ros.qos import INPUT_QOS
+
+    rclpy.init()
+    node = rclpy.create_node("bench_flight")
+    classes = {
+        "velocity": TwistStamped,
+        "altitude": PointStamped,
+        "pressure": FluidPressure,
+        "temperature": Temperature,
+    }
+    qos = QoSProfile(
+        history=INPUT_QOS.history, depth=INPUT_QOS.depth, reliability=INPUT_QOS.reliability
+    )
+    pubs = {n: node.create_publisher(classes[n], n, qos) for n in LAT_INPUTS}
+    _wait_matched(node, list(pubs.values()))
+    rho = 1.225 * math.exp(-LAT_Y / 7000.0)
+    p_static = rho * physics.R_AIR * (TEMPERATURE_C + 273.15)
+    n_rounds = int(args.duration * LAT_RATE_HZ)
+    stamps = np.zeros(n_rounds, dtype=np.int64)
+    sends = np.zeros(n_rounds, dtype=np.int64)
+    lateness = np.zeros(n_rounds, dtype=np.int64)
+    msgs = {n: classes[n]() for n in LAT_INPUTS}
+    msgs["altitude"].point.z = LAT_Y
+    msgs["pressure"].fluid_pressure = p_static
+    msgs["temperature"].temperature = TEMPERATURE_C
+    period_ns = round(1e9 / LAT_RATE_HZ)
+    wall0 = (time.time_ns() // period_ns + 200) * period_ns  # 0.2 s ahead, on the ms grid
+    mono0 = time.monotonic_ns() + (wall0 - time.time_ns())
+    print(f"START {mono0}", flush=True)
+    for i in range(n_rounds):
+        due = mono0 + i * period_ns
+        while True:
+            now = time.monotonic_ns()
+            if now >= due:
+                break
+            if due - now > 300_000:
+                time.sleep((due - now - 200_000) * 1e-9)
+        lateness[i] = now - due
+        st_ns = wall0 + i * period_ns
+        sec, nsec = divmod(st_ns, 1_000_000_000)
+        msgs["velocity"].twist.linear.x = _lat_speed(i / LAT_RATE_HZ)
+        for name in LAT_INPUTS:
+            m = msgs[name]
+            m.header.stamp.sec = sec
+            m.header.stamp.nanosec = nsec
+            if name == "velocity":
+                sends[i] = time.monotonic_ns()
+            pubs[name].publish(m)
+        stamps[i] = st_ns
+    print(f"END {time.monotonic_ns()}", flush=True)
+    np.savez(args.out, stamps=stamps, sends=sends, lateness=lateness)
+    time.sleep(1.0)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def role_receiver(args) -> None:
+    """Record the arrival of ~/warning and ~/envelope of the node (monotonic ns)."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from trajectory_msgs.msg import JointTrajectory
+
+    from pitchstab_ros.ros.node import spin_until_shutdown
+
+    rclpy.init()
+    node = rclpy.create_node("bench_receiver")
+    events: list[tuple] = []
+    latched = QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+    def on_warning(msg):
+        now = time.monotonic_ns()
+        reason = next((kv.value for kv in msg.values if kv.key == "reason"), "")
+        events.append(("w", now, msg.level[0], reason))
+
+    def on_envelope(msg):
+        now = time.monotonic_ns()
+        events.append(("e", now, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec))
+
+    node.create_subscription(DiagnosticStatus, "/pitchstab_monitor/warning", on_warning, latched)
+    node.create_subscription(JointTrajectory, "/pitchstab_monitor/envelope", on_envelope, reliable)
+    ex = EventsExecutor()
+    ex.add_node(node)
+    deadline = time.monotonic() + 30
+    while node.count_publishers("/pitchstab_monitor/warning") < 1:
+        ex.spin_once(timeout_sec=0.05)
+        if time.monotonic() > deadline:
+            raise SystemExit("receiver: node not found")
+    print("READY", flush=True)
+    try:
+        spin_until_shutdown(ex)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        Path(args.out).write_text(json.dumps(events))
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+# ---------------------------------------------------------------------------- orchestration
+class DiagnosticsTap:
+    """An rclpy node in this process that records the received counts on /diagnostics."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+
+        rclpy.init()
+        self.node = rclpy.create_node("bench_tap")
+        self.samples: list[tuple[int, str, float, int]] = []  # (mono ns, who, stamp s, count)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on, 50)
+        self.ex = SingleThreadedExecutor()
+        self.ex.add_node(self.node)
+
+    def _on(self, arr) -> None:
+        now = time.monotonic_ns()
+        for st in arr.status:
+            if st.name.endswith(": node"):
+                total = sum(int(kv.value) for kv in st.values if kv.key.startswith("received."))
+                stamp = arr.header.stamp.sec + arr.header.stamp.nanosec * 1e-9
+                self.samples.append((now, st.name.split(":")[0], stamp, total))
+
+    def spin_while(self, proc: subprocess.Popen, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while proc.poll() is None and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.1)
+
+    def rate(self, who: str, t_from: int, t_to: int) -> float:
+        s = [x for x in self.samples if x[1] == who and t_from <= x[0] <= t_to]
+        if len(s) < 2:
+            return math.nan
+        return (s[-1][3] - s[0][3]) / (s[-1][2] - s[0][2])
+
+
+def _parse_window(log: Path) -> tuple[int, int, dict]:
+    start = end = 0
+    info: dict = {}
+    for line in log.read_text().splitlines():
+        if line.startswith("START "):
+            start = int(line.split()[1])
+        elif line.startswith("END "):
+            parts = line.split(maxsplit=2)
+            end = int(parts[1])
+            if len(parts) > 2:
+                info = json.loads(parts[2])
+    return start, end, info
+
+
+def throughput(env, tmp: Path, tap: DiagnosticsTap, duration: float, rate: float, runs: int):
+    node_files = [CONFIG / "pitchstab.yaml", CONFIG / "vehicles" / "finned_missile.yaml"]
+    results: dict[str, list[float]] = {"bare": [], "node": []}
+    offered: list[float] = []
+    for r in range(runs):
+        for kind in ("bare", "node"):
+            if kind == "bare":
+                sub = _spawn(_me("bare"), env, tmp / f"bare{r}.log")
+                who = "bare_subscriber"
+            else:
+                sub = _spawn(_node_cmd(node_files), env, tmp / f"node{r}.log")
+                who = "pitchstab_monitor"
+            log = tmp / f"blast_{kind}{r}_{rate:g}.log"
+            pub = _spawn(_me("blast", "--duration", str(duration), "--rate", str(rate)), env, log)
+            tap.spin_while(pub, duration + 60)
+            _stop(sub)
+            start, end, info = _parse_window(log)
+            got = tap.rate(who, start + 500_000_000, end + 50_000_000)
+            results[kind].append(got)
+            if info:
+                offered.append(info["sent"] / info["seconds"])
+    return results, offered
+
+
+def latency(env, tmp: Path, duration: float) -> dict:
+    from pitchstab_ros.ros.params import monitor_values  # noqa: F401 (import check only)
+
+    params = tmp / "latency.yaml"
+    vehicle_file = CONFIG / "vehicles" / "finned_missile.yaml"
+    params.write_text(
+        "/**:\n  ros__parameters:\n"
+        "    atmosphere: {source: pressure_temperature, scale_height: 7000.0}\n"
+        f"    forecast: {{rate_hz: {LAT_TICK_HZ}}}\n"
+        "    warnings: {debounce_s: 0.0}\n"
+        "    inputs:\n      filter_window_s: 0.05\n"
+        "      thrust: {required: false}\n"
+        "      velocity: {type: geometry_msgs/msg/TwistStamped}\n"
+        "      altitude: {type: geometry_msgs/msg/PointStamped}\n"
+    )
+    node = _spawn(
+        _node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params]), env, tmp / "lat_node.log"
+    )
+    rec_out = tmp / "events.json"
+    rec_log = tmp / "receiver.log"
+    rec = _spawn(_me("receiver", "--out", str(rec_out)), env, rec_log)
+    deadline = time.monotonic() + 60
+    while "READY" not in rec_log.read_text():
+        if time.monotonic() > deadline or rec.poll() is not None:
+            raise SystemExit(f"receiver not ready:\n{rec_log.read_text()}")
+        time.sleep(0.05)
+    sends_file = tmp / "sends.npz"
+    pub = _spawn(
+        _me("flight", "--duration", str(duration), "--out", str(sends_file)), env, tmp / "fl.log"
+    )
+    pub.wait(duration + 120)
+    _stop(rec)
+    _stop(node)
+    data = np.load(sends_file)
+    stamps, sends, lateness = data["stamps"], data["sends"], data["lateness"]
+    # Sample times as the node computes them (sec + nanosec * 1e-9, in float).
+    ts = (stamps // 1_000_000_000).astype(float) + (stamps % 1_000_000_000).astype(float) * 1e-9
+    events = json.loads(rec_out.read_text())
+    # Pair each warning with the tick time of the envelope that follows it (same callback).
+    lat_all, lat_change = [], []
+    last_key = None
+    tick_ns = 1e9 / LAT_TICK_HZ
+    for i, ev in enumerate(events):
+        if ev[0] != "w":
+            continue
+        nxt = next((e for e in events[i + 1 : i + 20] if e[0] == "e"), None)
+        if nxt is None:
+            continue
+        t_k = nxt[2]
+        # the node's tick: t_k = k / rate (float s); the first round stamped >= t_k completes it
+        k = round(t_k / tick_ns)
+        j = int(np.searchsorted(ts, k / LAT_TICK_HZ, side="left"))  # first ts[j] >= t_k
+        if j >= stamps.size:
+            continue
+        lat = (ev[1] - sends[j]) * 1e-6  # ms
+        if not (0.0 <= lat < 1000.0):
+            continue
+        lat_all.append(lat)
+        key = (ev[2], ev[3])
+        if last_key is not None and key != last_key:
+            lat_change.append(lat)
+        last_key = key
+    return {
+        "all": np.array(lat_all),
+        "changes": np.array(lat_change),
+        "pub_late_p99_ms": _pct(lateness * 1e-6, 99),
+        "rounds": int(stamps.size),
+        "node_log": (tmp / "lat_node.log").read_text()[-2000:],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--role", default="main")
+    ap.add_argument("--duration", type=float, default=6.0)
+    ap.add_argument("--rate", type=float, default=0.0)
+    ap.add_argument("--out", default="")
+    ap.add_argument("--quick", action="store_true", help="shorter runs (about 1 minute)")
+    args = ap.parse_args()
+    if args.role != "main":
+        {
+            "blast": role_blast,
+            "bare": role_bare,
+            "flight": role_flight,
+            "receiver": role_receiver,
+        }[args.role](args)
+        return
+
+    env = _env()
+    os.environ.update(env)
+    tmp = Path(tempfile.mkdtemp(prefix="pitchstab_bench_node_"))
+    runs = 1 if args.quick else 2
+    blast_s = 4.0 if args.quick else 6.0
+    lat_s = 20.0 if args.quick else 60.0
+    print(f"bench_node: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {os.cpu_count()} CPUs, logs {tmp}")
+    tap = DiagnosticsTap()
+
+    print("\n== input throughput, 4 x Float64, best effort keep last 10, EventsExecutor ==")
+    for rate, label in ((0.0, "as fast as the publisher can"), (1000.0, "4 x 1 kHz offered")):
+        res, offered = throughput(env, tmp, tap, blast_s, rate, runs)
+        bare = float(np.nanmedian(res["bare"]))
+        node = float(np.nanmedian(res["node"]))
+        print(
+            f"  {label}: offered {np.median(offered):9.0f} msg/s | bare subscriber "
+            f"{bare:9.0f} msg/s | monitor node {node:9.0f} msg/s | ratio {node / bare:5.2f}"
+            f"  (runs: bare {[round(x) for x in res['bare']]}, node {[round(x) for x in res['node']]})"
+        )
+
+    print(
+        f"\n== warning latency, 4 stamped inputs x {LAT_RATE_HZ:g} Hz, {LAT_TICK_HZ:g} Hz ticks, "
+        f"{lat_s:g} s =="
+    )
+    lat = latency(env, tmp, lat_s)
+    for key, label in (("changes", "level changes (threshold crossings)"), ("all", "every warning")):
+        x = lat[key]
+        print(
+            f"  {label:36s}: n={x.size:5d}  p50 {_pct(x, 50):6.3f} ms  p99 {_pct(x, 99):6.3f} ms"
+            f"  max {np.max(x) if x.size else math.nan:6.3f} ms"
+        )
+    print(f"  publisher pacing: p99 lateness {lat['pub_late_p99_ms']:.3f} ms over {lat['rounds']} rounds")
+    if lat["changes"].size == 0:
+        print("  (no level changes seen; node log tail:)\n" + lat["node_log"])
+    tap.node.destroy_node()
+
+
+if __name__ == "__main__":
+    main()
