@@ -67,7 +67,9 @@ def _me(role: str, *extra: str) -> list[str]:
 
 
 def _node_cmd(files: list[Path], extra: list[str] = ()) -> list[str]:
-    cmd = [sys.executable, "-m", "pitchstab_ros.ros.node", "--ros-args"]
+    prof = os.environ.get("PITCHSTAB_BENCH_PROFILE")
+    pre = ["-m", "cProfile", "-o", prof] if prof else []
+    cmd = [sys.executable, *pre, "-m", "pitchstab_ros.ros.node", "--ros-args"]
     for f in files:
         cmd += ["--params-file", str(f)]
     return cmd + list(extra)
@@ -190,7 +192,7 @@ def role_bare(args) -> None:
 
 
 def _lat_speed(tau: float) -> float:
-    n, ph = divmod(tau, LAT_PERIOD)
+    ph = tau % LAT_PERIOD
     q = LAT_PERIOD / 4
     if ph < q:
         return LAT_V0
@@ -265,6 +267,63 @@ def role_flight(args) -> None:
     rclpy.try_shutdown()
 
 
+def role_relay(args) -> None:
+    """The latency baseline: the node's path without the monitor. Subscribes the 4 stamped
+    inputs (same QoS, EventsExecutor); when a round completes a tick (its stamp reaches the
+    next t_k), publishes a warning-sized DiagnosticStatus (16 key-values) on the node's latched
+    ~/warning, then a header-only ~/envelope stamped t_k."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import PointStamped, TwistStamped
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from sensor_msgs.msg import FluidPressure, Temperature
+    from trajectory_msgs.msg import JointTrajectory
+
+    from pitchstab_ros.monitor import OUTPUT_TOPICS
+    from pitchstab_ros.ros.convert import time_msg
+    from pitchstab_ros.ros.node import spin_until_shutdown
+    from pitchstab_ros.ros.qos import INPUT_QOS, output_qos
+
+    rclpy.init()
+    node = rclpy.create_node("pitchstab_monitor")
+    pw = node.create_publisher(DiagnosticStatus, "~/warning", output_qos(OUTPUT_TOPICS["warning"]))
+    pe = node.create_publisher(JointTrajectory, "~/envelope", output_qos(OUTPUT_TOPICS["envelope"]))
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.OK,
+        name="pitchstab_monitor: stability",
+        message="Pitch oscillation damped: effective damping ratio 0.180.",
+        values=[KeyValue(key=f"key{i}", value="0.123456789") for i in range(16)],
+    )
+    nxt = [0]
+
+    def on_velocity(msg):
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        k = math.floor(t * LAT_TICK_HZ)
+        while (k + 1) / LAT_TICK_HZ <= t:
+            k += 1
+        if k >= nxt[0]:
+            pw.publish(status)
+            env = JointTrajectory()
+            env.header.stamp = time_msg(k / LAT_TICK_HZ)
+            pe.publish(env)
+            nxt[0] = k + 1
+
+    classes = {"pressure": FluidPressure, "temperature": Temperature, "altitude": PointStamped}
+    for name, cls in classes.items():
+        node.create_subscription(cls, name, lambda _m: None, INPUT_QOS)
+    node.create_subscription(TwistStamped, "velocity", on_velocity, INPUT_QOS)
+    ex = EventsExecutor()
+    ex.add_node(node)
+    try:
+        spin_until_shutdown(ex)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
 def role_receiver(args) -> None:
     """Record the arrival of ~/warning and ~/envelope of the node (monotonic ns)."""
     import rclpy
@@ -295,6 +354,14 @@ def role_receiver(args) -> None:
         now = time.monotonic_ns()
         events.append(("e", now, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec))
 
+    def on_diagnostics(arr):
+        for st in arr.status:
+            if st.name == "pitchstab_monitor: node":
+                events.append(("d", {kv.key: kv.value for kv in st.values}))
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
     node.create_subscription(DiagnosticStatus, "/pitchstab_monitor/warning", on_warning, latched)
     node.create_subscription(JointTrajectory, "/pitchstab_monitor/envelope", on_envelope, reliable)
     ex = EventsExecutor()
@@ -389,9 +456,8 @@ def throughput(env, tmp: Path, tap: DiagnosticsTap, duration: float, rate: float
     return results, offered
 
 
-def latency(env, tmp: Path, duration: float) -> dict:
-    from pitchstab_ros.ros.params import monitor_values  # noqa: F401 (import check only)
-
+def latency(env, tmp: Path, duration: float, subject: str = "node") -> dict:
+    """Warning latency of ``subject``: "node" (the monitor) or "relay" (the bare baseline)."""
     params = tmp / "latency.yaml"
     vehicle_file = CONFIG / "vehicles" / "finned_missile.yaml"
     params.write_text(
@@ -404,20 +470,24 @@ def latency(env, tmp: Path, duration: float) -> dict:
         "      velocity: {type: geometry_msgs/msg/TwistStamped}\n"
         "      altitude: {type: geometry_msgs/msg/PointStamped}\n"
     )
-    node = _spawn(
-        _node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params]), env, tmp / "lat_node.log"
-    )
-    rec_out = tmp / "events.json"
-    rec_log = tmp / "receiver.log"
+    node_log = tmp / f"lat_{subject}.log"
+    if subject == "node":
+        node = _spawn(_node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params]), env, node_log)
+    else:
+        node = _spawn(_me("relay"), env, node_log)
+    rec_out = tmp / f"events_{subject}.json"
+    rec_log = tmp / f"receiver_{subject}.log"
     rec = _spawn(_me("receiver", "--out", str(rec_out)), env, rec_log)
     deadline = time.monotonic() + 60
     while "READY" not in rec_log.read_text():
         if time.monotonic() > deadline or rec.poll() is not None:
             raise SystemExit(f"receiver not ready:\n{rec_log.read_text()}")
         time.sleep(0.05)
-    sends_file = tmp / "sends.npz"
+    sends_file = tmp / f"sends_{subject}.npz"
     pub = _spawn(
-        _me("flight", "--duration", str(duration), "--out", str(sends_file)), env, tmp / "fl.log"
+        _me("flight", "--duration", str(duration), "--out", str(sends_file)),
+        env,
+        tmp / f"flight_{subject}.log",
     )
     pub.wait(duration + 120)
     _stop(rec)
@@ -451,12 +521,14 @@ def latency(env, tmp: Path, duration: float) -> dict:
         if last_key is not None and key != last_key:
             lat_change.append(lat)
         last_key = key
+    node_timing = next((e[1] for e in reversed(events) if e[0] == "d"), {})
     return {
+        "node_timing": {k: v for k, v in node_timing.items() if k.endswith(("median", "max"))},
         "all": np.array(lat_all),
         "changes": np.array(lat_change),
         "pub_late_p99_ms": _pct(lateness * 1e-6, 99),
         "rounds": int(stamps.size),
-        "node_log": (tmp / "lat_node.log").read_text()[-2000:],
+        "node_log": node_log.read_text()[-2000:],
     }
 
 
@@ -467,6 +539,7 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=0.0)
     ap.add_argument("--out", default="")
     ap.add_argument("--quick", action="store_true", help="shorter runs (about 1 minute)")
+    ap.add_argument("--only", choices=("throughput", "latency"), default=None)
     args = ap.parse_args()
     if args.role != "main":
         {
@@ -474,6 +547,7 @@ def main() -> None:
             "bare": role_bare,
             "flight": role_flight,
             "receiver": role_receiver,
+            "relay": role_relay,
         }[args.role](args)
         return
 
@@ -487,30 +561,49 @@ def main() -> None:
     tap = DiagnosticsTap()
 
     print("\n== input throughput, 4 x Float64, best effort keep last 10, EventsExecutor ==")
-    for rate, label in ((0.0, "as fast as the publisher can"), (1000.0, "4 x 1 kHz offered")):
+    for rate, label in (
+        ()
+        if args.only == "latency"
+        else ((0.0, "as fast as the publisher can"), (1000.0, "4 x 1 kHz offered"))
+    ):
         res, offered = throughput(env, tmp, tap, blast_s, rate, runs)
         bare = float(np.nanmedian(res["bare"]))
         node = float(np.nanmedian(res["node"]))
         print(
             f"  {label}: offered {np.median(offered):9.0f} msg/s | bare subscriber "
             f"{bare:9.0f} msg/s | monitor node {node:9.0f} msg/s | ratio {node / bare:5.2f}"
-            f"  (runs: bare {[round(x) for x in res['bare']]}, node {[round(x) for x in res['node']]})"
+            f"  (runs: bare {[round(x) for x in res['bare']]}, "
+            f"node {[round(x) for x in res['node']]})"
         )
 
     print(
         f"\n== warning latency, 4 stamped inputs x {LAT_RATE_HZ:g} Hz, {LAT_TICK_HZ:g} Hz ticks, "
         f"{lat_s:g} s =="
     )
-    lat = latency(env, tmp, lat_s)
-    for key, label in (("changes", "level changes (threshold crossings)"), ("all", "every warning")):
-        x = lat[key]
+    if args.only == "throughput":
+        tap.node.destroy_node()
+        return
+    for subject, what in (
+        ("relay", "bare rclpy relay (no monitor)"),
+        ("node", "monitor node"),
+    ):
+        lat = latency(env, tmp, lat_s, subject)
+        print(f"  {what}:")
+        rows = (("changes", "level changes (threshold crossings)"), ("all", "every warning"))
+        for key, label in rows if subject == "node" else rows[1:]:
+            x = lat[key]
+            print(
+                f"    {label:36s}: n={x.size:5d}  p50 {_pct(x, 50):6.3f} ms  "
+                f"p99 {_pct(x, 99):6.3f} ms  max {np.max(x) if x.size else math.nan:6.3f} ms"
+            )
+        if subject == "node":
+            print(f"    inside the node, ms (last 512 ticks): {lat['node_timing']}")
+            if lat["changes"].size == 0:
+                print("    (no level changes seen; node log tail:)\n" + lat["node_log"])
         print(
-            f"  {label:36s}: n={x.size:5d}  p50 {_pct(x, 50):6.3f} ms  p99 {_pct(x, 99):6.3f} ms"
-            f"  max {np.max(x) if x.size else math.nan:6.3f} ms"
+            f"    publisher pacing: p99 lateness {lat['pub_late_p99_ms']:.3f} ms over "
+            f"{lat['rounds']} rounds"
         )
-    print(f"  publisher pacing: p99 lateness {lat['pub_late_p99_ms']:.3f} ms over {lat['rounds']} rounds")
-    if lat["changes"].size == 0:
-        print("  (no level changes seen; node log tail:)\n" + lat["node_log"])
     tap.node.destroy_node()
 
 

@@ -41,7 +41,7 @@ DEFAULT_SCENARIO = "reentry_probe"
 DEFAULT_OUT = "demo_out"
 MONITOR_NODE = "pitchstab_monitor"
 # The default run lasts about this much wall time (the rate factor is chosen from the duration).
-TARGET_WALL_S = 25.0
+TARGET_WALL_S = 22.0
 START_TIMEOUT_S = 60.0
 
 
@@ -367,12 +367,16 @@ def read_bag_truth(bag: Path) -> FlightRecord | None:
 
 # -- summary ---------------------------------------------------------------------------------
 # What the truth did, and how the summary and the plot name it.
-ONSET_KINDS: dict[str, tuple[str, str]] = {
-    # kind: (name of the moment in lead-time lines, plot label)
-    "growth": ("the onset", "true envelope growth onset"),
-    "stops_oscillating": ("α stops oscillating", "true α stops oscillating"),
-    "diverges": ("the divergence", "true divergence (no oscillation)"),
-    "none": ("", ""),
+ONSET_KINDS: dict[str, tuple[str, str, str]] = {
+    # kind: (the moment in lead-time lines, "at" phrase, plot label)
+    "growth": ("the onset", "at the onset", "true envelope growth onset"),
+    "stops_oscillating": (
+        "α stops oscillating",
+        "when α stops oscillating",
+        "true α stops oscillating",
+    ),
+    "diverges": ("the divergence", "at its start", "true divergence (no oscillation)"),
+    "none": ("", "", ""),
 }
 
 
@@ -392,9 +396,14 @@ class Onset:
         return ONSET_KINDS[self.kind][0]
 
     @property
+    def at(self) -> str:
+        """``at the onset``, ``when α stops oscillating`` ..."""
+        return ONSET_KINDS[self.kind][1]
+
+    @property
     def label(self) -> str:
         """The moment's label in the plot."""
-        return ONSET_KINDS[self.kind][1]
+        return ONSET_KINDS[self.kind][2]
 
 
 def first_growth_onset(t: np.ndarray, alpha: np.ndarray, run: int = 3) -> float | None:
@@ -422,8 +431,8 @@ def true_onset(record: FlightRecord) -> Onset:
       its start: the growth starts with the record;
     - ``growth``: the first sustained turn of the envelope to growth (:func:`first_growth_onset`);
     - ``stops_oscillating``: α's last zero crossing (:func:`last_zero_crossing`) is followed by
-      more than three half cycles' worth of record without one (a coasting ascent above its
-      critical altitude, Eq 17);
+      more than 1.5 times the last half cycle without one (a coasting ascent above its critical
+      altitude, Eq 17);
     - ``none``: damped throughout.
     """
     t = np.asarray(record.alpha_t, dtype=float)
@@ -442,8 +451,8 @@ def true_onset(record: FlightRecord) -> Onset:
     if onset is not None:
         return Onset(onset, record.altitude_at(onset), n, "growth")
     last = last_zero_crossing(t, a)
-    half_period = float(np.median(np.diff(t[crossings])))
-    if last is not None and t[-1] - last > 3.0 * half_period:
+    last_half_cycle = float(np.diff(t[crossings])[-1])  # half cycles lengthen in a climb
+    if last is not None and t[-1] - last > 1.5 * last_half_cycle:
         return Onset(last, record.altitude_at(last), n, "stops_oscillating")
     return Onset(None, math.nan, n)
 
@@ -457,6 +466,7 @@ def summary_lines(
     wall_s: float,
     sim_end: float | None,
     truth_source: str = "received live over DDS",
+    measured_rate: float = math.nan,
 ) -> list[str]:
     """The end-of-run summary: warnings (sim time, altitude), the true onset, lead times."""
     from pitchstab_ros.ros.watch import fmt_altitude
@@ -468,7 +478,11 @@ def summary_lines(
         flown = f"{sim_end:.1f} s of {sc.duration:g} s (the flight stopped early)"
     else:
         flown = f"{sc.duration:g} s"
-    out.append(f"  flight: {flown} simulated at {rate_factor:g}x real time, {wall_s:.1f} s wall")
+    measured = f" ({measured_rate:.1f}x measured)" if math.isfinite(measured_rate) else ""
+    out.append(
+        f"  flight: {flown} simulated at {rate_factor:g}x real time{measured}, "
+        f"{wall_s:.1f} s wall in all"
+    )
     if not timeline:
         out.append("  warnings: none received")
     else:
@@ -506,12 +520,12 @@ def summary_lines(
     if onset.samples:
         out.append(f"    (truth/alpha: {onset.samples} samples {truth_source})")
     first_warn = next((e for e in timeline if e.level == Level.WARN), None)
-    if record.forecast_t and (first_warn is not None or onset.t is not None):
-        parts = []
-        if first_warn is not None:
-            parts.append(f"{fmt_altitude(record.forecast_at(first_warn.t))} at the first WARN")
-        if onset.t is not None:
-            parts.append(f"{fmt_altitude(record.forecast_at(onset.t))} at {onset.name}")
+    parts = []
+    if first_warn is not None and math.isfinite(record.forecast_at(first_warn.t)):
+        parts.append(f"{fmt_altitude(record.forecast_at(first_warn.t))} at the first WARN")
+    if onset.t is not None and math.isfinite(record.forecast_at(onset.t)):
+        parts.append(f"{fmt_altitude(record.forecast_at(onset.t))} {onset.at}")
+    if parts:
         out.append(f"  forecast critical altitude: {', '.join(parts)}")
     for lvl in (Level.WARN, Level.ERROR):
         first = next((e for e in timeline if e.level == lvl), None)
@@ -615,18 +629,22 @@ def write_plot(
     for e in _raises(timeline):
         row = row + 1 if e.t - last_x < 0.08 * t_end else 0  # stagger labels of close events
         last_x = e.t
+        right = e.t > 0.85 * t_end  # labels near the right edge go to the left of their line
         ax1.annotate(
             f"{e.level_name} {e.t:.1f} s",
             (e.t, 1.0),
             xycoords=("data", "axes fraction"),
-            xytext=(3, -12 - 11 * row),
+            xytext=(-3 if right else 3, -12 - 11 * row),
             textcoords="offset points",
+            ha="right" if right else "left",
             fontsize=8,
             color=_level_colour(e.level),
             fontweight="bold",
         )
 
-    # 2. envelope, log scale
+    # 2. envelope, log scale (|α| itself too when it barely oscillates)
+    if tp.size < 8 and a.size:
+        ax2.semilogy(t, np.abs(a) * deg, color="0.55", lw=0.8, label="|α| truth")
     if tp.size:
         ax2.semilogy(tp, ap * deg, ".", color="0.15", ms=4, label="|α| peaks (truth)")
     for env, colour, label in _pick_envelopes(record.envelopes, timeline, tp, n_regular=5):
@@ -639,17 +657,23 @@ def write_plot(
     ax2.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
     ax2.yaxis.set_minor_formatter(FuncFormatter(_minor_log_label))
     ax2.tick_params(axis="y", which="minor", labelsize=7)
-    if tp.size:
-        lo, hi = float(np.min(ap)), max(float(np.max(ap)), float(np.max(np.abs(a))))
+    if a.size:
+        hi = float(np.max(np.abs(a)))
+        lo = float(np.min(ap)) if tp.size >= 8 else max(hi * 1e-3, float(np.min(np.abs(a))))
         ax2.set_ylim(lo * deg / 1.4, hi * deg * 1.4)
-    ax2.plot([], [], color=_level_colour(Level.WARN), ls="--", label="WARN raised")
-    ax2.plot([], [], color=_level_colour(Level.ERROR), ls="--", label="ERROR raised")
+    raised = {e.level for e in _raises(timeline)}
+    banded = {lvl for _, _, lvl in _level_spans(timeline, t_end)}
+    for lvl in (Level.WARN, Level.ERROR):
+        if lvl in raised:
+            ax2.plot([], [], color=_level_colour(lvl), ls="--", label=f"{lvl.name} raised")
     if onset.t is not None:
         ax2.plot([], [], color="k", ls=":", lw=1.5, label=onset.label)
     for lvl in (Level.WARN, Level.ERROR):
-        ax2.fill_between(
-            [], [], color=_level_colour(lvl), alpha=2 * _BAND_ALPHA[lvl], label=f"{lvl.name} level"
-        )
+        if lvl in banded:
+            band = 2 * _BAND_ALPHA[lvl]
+            ax2.fill_between(
+                [], [], color=_level_colour(lvl), alpha=band, label=f"{lvl.name} level"
+            )
     ax2.legend(loc="upper right", fontsize=8, ncol=2, framealpha=0.9)
 
     # 3. altitude
@@ -661,7 +685,7 @@ def write_plot(
             lw=1.4,
             label="altitude",
         )
-    if record.forecast_t:
+    if np.isfinite(np.asarray(record.critical_altitude, dtype=float)).any():
         ax3.plot(
             record.forecast_t,
             np.asarray(record.critical_altitude) / 1000.0,
@@ -671,11 +695,14 @@ def write_plot(
             label="forecast critical altitude",
         )
     if onset.t is not None and math.isfinite(onset.altitude):
-        ax3.plot(onset.t, onset.altitude / 1000.0, "ko", ms=5)
+        y_km = onset.altitude / 1000.0
+        ax3.plot(onset.t, y_km, "ko", ms=5)
+        lo, hi = ax3.get_ylim()
+        near_top = y_km > lo + 0.8 * (hi - lo)
         ax3.annotate(
-            f"{onset.label}: {onset.altitude / 1000.0:.1f} km at {onset.t:.1f} s",
-            (onset.t, onset.altitude / 1000.0),
-            xytext=(8, 10),
+            f"{onset.label}: {y_km:.1f} km at {onset.t:.1f} s",
+            (onset.t, y_km),
+            xytext=(8, -16 if near_top else 10),
             textcoords="offset points",
             fontsize=9,
         )
@@ -747,11 +774,31 @@ def _pick_envelopes(
 
 
 # -- live console ------------------------------------------------------------------------------
-def _progress(sim_t: float | None, duration: float, rate_factor: float, wall_s: float) -> Any:
+class _Pace:
+    """The measured real-time factor: sim time over wall time since the first /clock."""
+
+    def __init__(self) -> None:
+        self.t0: float | None = None
+        self.factor = math.nan
+
+    def update(self, sim_t: float | None) -> None:
+        now = time.monotonic()
+        if sim_t is None:
+            return
+        if self.t0 is None:
+            self.t0 = now - 1e-9
+        elif now - self.t0 > 1.0:
+            self.factor = sim_t / (now - self.t0)
+
+
+def _progress(
+    sim_t: float | None, duration: float, rate_factor: float, pace: _Pace, wall_s: float
+) -> Any:
     from rich.progress_bar import ProgressBar
     from rich.table import Table
 
     done = 0.0 if sim_t is None else min(sim_t, duration)
+    measured = f", {pace.factor:.1f}x measured" if math.isfinite(pace.factor) else ""
     g = Table.grid(padding=(0, 1), expand=True)
     g.add_column(no_wrap=True)
     g.add_column(ratio=1)
@@ -759,7 +806,7 @@ def _progress(sim_t: float | None, duration: float, rate_factor: float, wall_s: 
     g.add_row(
         "flight",
         ProgressBar(total=duration, completed=done),
-        f"{done:6.1f} / {duration:g} s sim  ({rate_factor:g}x, {wall_s:4.0f} s wall)",
+        f"{done:6.1f} / {duration:g} s sim  ({rate_factor:g}x{measured}; {wall_s:3.0f} s wall)",
     )
     return g
 
@@ -876,13 +923,15 @@ def _run(
     try:
         node = rclpy.create_node(f"pitchstab_demo_{os.getpid()}", context=context)
         state = WatchState(monitor=MONITOR_NODE)
-        watch = WatchNode(state, node=node)
+        watch = WatchNode(state, node=node, follow_inputs=False)
         recorder = DemoRecorder(watch, record)
-        # Both at once: the simulator computes the flight first, then holds its start until the
-        # monitor and this node subscribe (--wait-for-subscribers), so nothing is missed.
+        # Both start at once (the simulator computes the flight first). It holds the flight until
+        # the monitor and this node subscribe to velocity and /clock (--wait-for-subscribers 2);
+        # this node does so only once it hears the monitor's outputs, so no status is missed.
         monitor.start(env)
         sim.start(env)
-        _wait_for_monitor(node, monitor, time.monotonic() + START_TIMEOUT_S)
+        _wait_for_monitor(watch, monitor, sim, time.monotonic() + START_TIMEOUT_S)
+        watch.follow_inputs()
         executor.add_node(node)
         spinner = start_spinner(executor)
 
@@ -892,10 +941,13 @@ def _run(
         if not interactive:
             state.on_event = reporter.event
 
+        pace = _Pace()
+
         def frame() -> Any:
+            wall_s = time.monotonic() - t_wall0
             return render(
                 state,
-                progress=_progress(state.clock, sc.duration, rate, time.monotonic() - t_wall0),
+                progress=_progress(state.clock, sc.duration, rate, pace, wall_s),
                 height=console.height,
             )
 
@@ -907,6 +959,8 @@ def _run(
                     f"{monitor.last_line()}",
                     monitor.tail(),
                 )
+            with watch.lock:
+                pace.update(state.clock)
             code = sim.poll()
             if code is not None:
                 if code != 0:
@@ -956,7 +1010,8 @@ def _run(
         else:
             source = "received live over DDS"
         onset = true_onset(record)
-        for line in summary_lines(sc, timeline, record, onset, rate, wall, sim_end, source):
+        lines = summary_lines(sc, timeline, record, onset, rate, wall, sim_end, source, pace.factor)
+        for line in lines:
             print(line, file=out)
         if not args.no_plot:
             png = write_plot(out_dir / f"{sc.name}.png", sc, record, timeline, onset)
@@ -972,9 +1027,13 @@ def _run(
         rclpy.try_shutdown(context=context)
 
 
-def _wait_for_monitor(node: Any, monitor: Child, deadline: float) -> None:
-    """Until the monitor's node is in the graph with its warning publisher (or it dies)."""
-    topic = f"/{MONITOR_NODE}/warning"
+def _wait_for_monitor(watch: Any, monitor: Child, sim: Child, deadline: float) -> None:
+    """Until this node's subscriptions to the monitor's outputs (warning, forecast, envelope...)
+    are matched to its publishers, so the first statuses are not missed; fails if the monitor
+    or the simulator dies meanwhile."""
+    subs = [
+        sub for sub in watch.node.subscriptions if sub.topic_name.startswith(f"/{MONITOR_NODE}/")
+    ]
     while time.monotonic() < deadline:
         code = monitor.poll()
         if code is not None:
@@ -982,10 +1041,14 @@ def _wait_for_monitor(node: Any, monitor: Child, deadline: float) -> None:
                 f"the monitor node failed to start (exit code {code}): {monitor.last_line()}",
                 monitor.tail(),
             )
-        names = {n for n, _ in node.get_node_names_and_namespaces()}
-        if MONITOR_NODE in names and node.count_publishers(topic) > 0:
+        code = sim.poll()
+        if code is not None:
+            raise DemoError(
+                f"the simulator failed (exit code {code}): {sim.last_line()}", sim.tail()
+            )
+        if subs and all(sub.get_publisher_count() > 0 for sub in subs):
             return
-        time.sleep(0.1)
+        time.sleep(0.05)
     raise DemoError(
         f"the monitor node did not come up within {START_TIMEOUT_S:g} s", monitor.tail()
     )

@@ -84,9 +84,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pitchstab_ros import physics
-from pitchstab_ros.physics.atmosphere import Y_MAX_STANDARD, Y_MIN_STANDARD
+from pitchstab_ros.physics import Y_MAX_STANDARD, Y_MIN_STANDARD
+from pitchstab_ros.physics import kernels as K  # noqa: N812
 
-from . import _kernels as K  # noqa: N812
 from .config import MonitorConfig
 from .messages import INPUT_NAMES
 from .types import Assessment, Level, Regime, Sample, Signal
@@ -939,7 +939,7 @@ class Monitor:
             b1, c1 = K.constant_velocity_coefficients(vk, V, st.rho)
             if not c1 > 0.25 * b1 * b1:
                 return None  # overdamped or statically unstable: general WKB
-            return -0.5 * b1 * tau  # Eq 30
+            return K.log_envelope_constant_velocity(tau, b1)
         b0, _c0, _e0, lambda0, eta0 = K.constant_acceleration_parameters(vk, V, st.rho, A)
         if lambda0 is None or eta0 is None:
             return None
@@ -992,15 +992,12 @@ class Monitor:
                 return out, t_unstable
         # Liouville Ω² = c − b²/4 − ḃ/2 (§7), ḃ by differences on the uniform grid.
         dt = float(tau[1] - tau[0])
-        half_bd = np.empty(n)  # ḃ/2
-        np.subtract(b_t[2:], b_t[:-2], out=half_bd[1:-1])
-        half_bd[1:-1] *= 0.25 / dt
-        half_bd[0] = 0.5 * (b_t[1] - b_t[0]) / dt
-        half_bd[-1] = 0.5 * (b_t[-1] - b_t[-2]) / dt
-        om2 = b_t * b_t
-        om2 *= -0.25
-        om2 += c_t
-        om2 -= half_bd  # §7 Liouville
+        b_dot = np.empty(n)
+        np.subtract(b_t[2:], b_t[:-2], out=b_dot[1:-1])
+        b_dot[1:-1] *= 0.5 / dt
+        b_dot[0] = (b_t[1] - b_t[0]) / dt
+        b_dot[-1] = (b_t[-1] - b_t[-2]) / dt
+        om2 = K.liouville_omega2(b_t, c_t, b_dot)
         if not float(om2.min()) > 0.0:
             om2 = c_t  # overdamped somewhere: the simple form
         ln_env = K.wkb_log_envelope(tau, b_t, om2, dt)
@@ -1047,7 +1044,7 @@ class Monitor:
             gamma0 = math.asin(self._sin_gamma(tk, max(-1.0, min(1.0, st.y_d / st.V))))
         rho0, beta = self._atmosphere(st)
         regime = self._regime(st, gamma0)
-        mu = st.rho * vk.mu_per_rho  # Eq 7
+        mu = K.mu(vk, st.rho)
         sonin = K.sonin_indicator(b, c, c_dot)
         if c > 0.0:
             wn = math.sqrt(c)

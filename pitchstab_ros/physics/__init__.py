@@ -2,8 +2,12 @@
 
 Every public function validates its inputs (non-finite or out-of-range values raise ValueError
 saying what, the value and what to do) and returns None only where the paper has no answer.
+The formulas themselves are written once, in :mod:`.kernels` (no validation, for callers that
+validated already, such as the monitor's forecast tick); the public functions validate and
+call them.
 """
 
+from . import kernels
 from .acceleration import (
     constant_acceleration_parameters,
     constant_velocity_coefficients,
@@ -14,6 +18,8 @@ from .acceleration import (
 )
 from .atmosphere import (
     R_AIR,
+    Y_MAX_STANDARD,
+    Y_MIN_STANDARD,
     density_from_pressure_temperature,
     exponential_density,
     fit_exponential_atmosphere,
@@ -24,10 +30,11 @@ from .coasting import (
     allen_constants,
     allen_solution,
     coasting_constants,
+    coasting_wkb_envelope,
     kummer_solution,
 )
 from .coefficients import a_coefficient, b_coefficient, c_coefficient, level_flight_thrust
-from .coulomb import coulomb_fg
+from .coulomb import coulomb_amplitude_wkb, coulomb_fg
 from .critical import (
     ASCENT_FACTOR_EXACT,
     J0_FIRST_ZERO_Y0,
@@ -43,6 +50,8 @@ __all__ = [
     "J0_FIRST_ZERO_Y0",
     "RATE_REFERENCES",
     "R_AIR",
+    "Y_MAX_STANDARD",
+    "Y_MIN_STANDARD",
     "Vehicle",
     "a_coefficient",
     "allen_basis",
@@ -51,9 +60,11 @@ __all__ = [
     "b_coefficient",
     "c_coefficient",
     "coasting_constants",
+    "coasting_wkb_envelope",
     "constant_acceleration_parameters",
     "constant_velocity_coefficients",
     "constant_velocity_solution",
+    "coulomb_amplitude_wkb",
     "coulomb_fg",
     "coulomb_solution",
     "critical_altitude_ascent",
@@ -64,6 +75,7 @@ __all__ = [
     "eq28_solution",
     "exponential_density",
     "fit_exponential_atmosphere",
+    "kernels",
     "kummer_solution",
     "level_flight_thrust",
     "rate_derivative_to_L_over_V",

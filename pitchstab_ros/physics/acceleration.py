@@ -12,17 +12,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _checks
+from . import _checks, kernels
 from .coulomb import coulomb_fg
 from .vehicle import Vehicle
-
-
-def _brackets(vehicle: Vehicle):
-    v = vehicle
-    s = v.sigma
-    K_b = v.CL_alpha + v.CD - s * (v.Cm_alphadot + v.Cm_q)  # bracket of Eqs 25, 31
-    K_e = v.CL_alpha + v.CD - s * v.Cm_q  # bracket of e0
-    return s, K_b, K_e
 
 
 def _check_vehicle(vehicle: Vehicle) -> None:
@@ -60,20 +52,8 @@ def constant_acceleration_parameters(vehicle: Vehicle, V0: float, rho0: float, A
     _checks.positive("rho0", rho0, "kg/m^3", "check the density source")
     A = _checks.scalar("A", A, "m/s^2")
     _checks.nonzero("A", A, "m/s^2", "at constant speed use constant_velocity_coefficients (Eq 31)")
-    v = vehicle
-    L = v.reference_length
-    s, K_b, K_e = _brackets(v)
-    mu0 = rho0 * v.reference_area * L / (2.0 * v.mass)
-    g = mu0 * V0**2 / (A * L)
-    b0 = g * K_b  # Eq 25
-    c0 = mu0 * V0**4 / (A * L) ** 2 * (-s * v.Cm_alpha - mu0 * s * v.Cm_q * (v.CL_alpha + v.CD))
-    e0 = g * K_e
-    disc = c0 - 0.25 * b0 * b0
-    if disc <= 0.0:
-        return float(b0), float(c0), float(e0), None, None
-    lambda0 = 0.5 * math.sqrt(disc)  # Eq 24
-    eta0 = (b0 - e0) / (8.0 * lambda0)  # Eq 27
-    return float(b0), float(c0), float(e0), float(lambda0), float(eta0)
+    k = kernels.vehicle_constants(vehicle)
+    return kernels.constant_acceleration_parameters(k, V0, rho0, A)
 
 
 def _u(u: ArrayLike) -> np.ndarray:
@@ -108,7 +88,7 @@ def envelope_constant_acceleration(u: ArrayLike, b0: float):
     """
     u = _u(u)
     b0 = _checks.scalar("b0", b0)
-    return _checks.out(np.exp(-(u * u - 1.0) * b0 / 4.0) / u)  # Eq 29
+    return _checks.out(np.exp(kernels.log_envelope_constant_acceleration(u, b0)))
 
 
 def eq28_solution(u: ArrayLike, b0: float, c0: float):
@@ -135,10 +115,11 @@ def eq28_solution(u: ArrayLike, b0: float, c0: float):
     u = _u(u)
     b0 = _checks.scalar("b0", b0)
     c0 = _checks.scalar("c0", c0)
-    lam2 = 0.25 * (c0 - 0.25 * b0 * b0)  # λ0² (Eq 24)
+    lam2 = kernels.lambda0_squared(b0, c0)  # Eq 24
     x = u * u - 1.0
     C, Sx = _cos_sinc(lam2, x)
-    return _checks.out(np.exp(-x * b0 / 4.0) / u * (C + 0.5 * (1.0 + 0.5 * b0) * Sx))  # Eq 28
+    damping = np.exp(kernels.log_envelope_constant_acceleration(u, b0))  # Eq 29
+    return _checks.out(damping * (C + 0.5 * (1.0 + 0.5 * b0) * Sx))  # Eq 28
 
 
 def coulomb_solution(u: ArrayLike, b0: float, c0: float, eta0: float, method: str = "fast"):
@@ -170,21 +151,22 @@ def coulomb_solution(u: ArrayLike, b0: float, c0: float, eta0: float, method: st
     b0 = _checks.scalar("b0", b0)
     c0 = _checks.scalar("c0", c0)
     eta0 = _checks.scalar("eta0", eta0)
-    disc = c0 - 0.25 * b0 * b0
-    if disc <= 0.0:
+    lam2 = kernels.lambda0_squared(b0, c0)  # Eq 24
+    if lam2 <= 0.0:
         raise ValueError(
             f"c0 must exceed b0^2/4 for the Coulomb solution, got c0={c0!r}, b0={b0!r}: the motion "
             "is overdamped or statically unstable and lambda0 does not exist; "
             "use eq28_solution (eta0 = 0) or integrate Eq 19"
         )
-    lam0 = 0.5 * math.sqrt(disc)  # Eq 24
+    lam0 = math.sqrt(lam2)  # Eq 24
     h = (1.0 + 0.5 * b0) / (2.0 * lam0)
     p = lam0 * u * u  # Eq 24
     flat = np.concatenate([[lam0], p.reshape(-1)])
     F, G, dF, dG = coulomb_fg(eta0, flat, method=method)
     F_l, G_l, dF_l, dG_l = F[0], G[0], dF[0], dG[0]
     v = (h * G_l - dG_l) * F[1:] + (dF_l - h * F_l) * G[1:]
-    alpha = np.exp(-(u * u - 1.0) * b0 / 4.0) / u * v.reshape(u.shape)  # Eq 23
+    damping = np.exp(kernels.log_envelope_constant_acceleration(u, b0))  # Eq 29
+    alpha = damping * v.reshape(u.shape)  # Eq 23
     return _checks.out(alpha)
 
 
@@ -209,12 +191,7 @@ def constant_velocity_coefficients(vehicle: Vehicle, V0: ArrayLike, rho0: ArrayL
     _check_vehicle(vehicle)
     V0 = _checks.positive("V0", V0, "m/s", "the linear theory needs a moving vehicle")
     rho0 = _checks.positive("rho0", rho0, "kg/m^3", "check the density source")
-    v = vehicle
-    L = v.reference_length
-    s, K_b, _K_e = _brackets(v)
-    mu0 = rho0 * v.reference_area * L / (2.0 * v.mass)
-    b1 = (mu0 * V0 / L) * K_b  # Eq 31
-    c1 = (V0 / L) ** 2 * mu0 * (-s * v.Cm_alpha - mu0 * s * v.Cm_q * (v.CL_alpha + v.CD))  # Eq 31
+    b1, c1 = kernels.constant_velocity_coefficients(kernels.vehicle_constants(vehicle), V0, rho0)
     return _checks.out(b1), _checks.out(c1)
 
 

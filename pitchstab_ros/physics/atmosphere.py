@@ -15,9 +15,21 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _checks
+from . import _checks, kernels
+from .kernels import R_AIR  # J/(kg K) = R*/M0 of US 1976 (8.31432 / 0.0289644)
 
-R_AIR = 287.05287  # J/(kg K) = R*/M0 of US 1976 (8.31432 / 0.0289644)
+__all__ = [
+    "G0",
+    "R_AIR",
+    "R_EARTH",
+    "Y_MAX_STANDARD",
+    "Y_MIN_STANDARD",
+    "density_from_pressure_temperature",
+    "exponential_density",
+    "fit_exponential_atmosphere",
+    "standard_atmosphere",
+]
+
 G0 = 9.80665  # m/s^2
 R_EARTH = 6356766.0  # m, US 1976 effective radius for geopotential altitude
 _GMR = G0 / R_AIR  # K/m (US 1976: g0 M0 / R*)
@@ -130,13 +142,14 @@ def density_from_pressure_temperature(p_Pa: ArrayLike, T_degC: ArrayLike):
         Static temperature, degrees Celsius (> −273.15), as sensor_msgs/Temperature carries it.
     """
     p = _checks.positive("p_Pa", p_Pa, "Pa", "check the static pressure source")
-    T = _checks.finite("T_degC", T_degC, "degC") + 273.15
-    if np.any(T <= 0.0):
-        bad = T[T <= 0.0].reshape(-1)[0] - 273.15
+    T_degC = _checks.finite("T_degC", T_degC, "degC")
+    if np.any(T_degC + 273.15 <= 0.0):
+        bad = T_degC[T_degC + 273.15 <= 0.0].reshape(-1)[0]
         raise ValueError(
             f"T_degC must be > -273.15 degC, got {bad!r}; the temperature is in Celsius, not K"
         )
-    return _checks.out(p / (R_AIR * T))
+    ln_rho = kernels.log_density_from_pressure_temperature(np.log(p), T_degC)
+    return _checks.out(np.exp(ln_rho))
 
 
 def fit_exponential_atmosphere(

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import special
 
-from . import _checks
+from . import _checks, kernels
 from .vehicle import Vehicle
 
 
@@ -53,14 +53,8 @@ def coasting_constants(vehicle: Vehicle, rho0: ArrayLike, beta: ArrayLike, gamma
             "gamma0 must not be 0 (level flight): Eq 10 needs a climb or a descent; "
             "use constant_velocity_coefficients or constant_acceleration_parameters"
         )
-    v = vehicle
-    L, s = v.reference_length, v.sigma
-    mu0 = rho0 * v.reference_area * L / (2.0 * v.mass)  # Eq 14
-    delta0 = mu0 / (beta * L * sin_g)  # Eq 14
-    k1 = 0.5 * delta0 * (v.CL_alpha - v.CD - s * (v.Cm_alphadot + v.Cm_q))  # Eq 11
-    k2 = delta0 * (-s * v.Cm_alpha / (beta * L * sin_g) - v.CL_alpha)  # Eq 12
-    k3 = delta0**2 * v.CL_alpha * (-v.CD - s * v.Cm_q)  # Eq 13
-    return _checks.out(k1), _checks.out(k2), _checks.out(k3), _checks.out(delta0)
+    k = kernels.coasting_constants(kernels.vehicle_constants(vehicle), rho0, beta, gamma0)
+    return tuple(_checks.out(a) for a in k)
 
 
 def _allen_args(Y: ArrayLike, k1: float, k2: float):
@@ -222,3 +216,53 @@ def kummer_solution(Y: ArrayLike, k1: float, k2: float, k3: float, alpha_E: floa
             f"down to Y={float(flat.min())!r}; evaluate at higher Y"
         )
     return _checks.out(res.reshape(Yarr.shape))
+
+
+def coasting_wkb_envelope(Y: ArrayLike, k1: float, k2: float, k3: float):
+    r"""WKB envelope of Eq 10 in closed form, relative to its value at Y[0] (§7).
+
+    .. math:: |α| ∝ \exp(k_1 e^{−Y})\,[(k_1+k_2)e^{−Y} + (k_3 − k_1^2)e^{−2Y}]^{−1/4}
+
+    (Liouville form of Eq 10 in Y). Valid only where z = 2√(k1+k2) e^{−Y/2} ≫ 1: it fails near
+    the ascent critical altitude (Eq 17), where the exact forms (:func:`allen_solution`,
+    :func:`kummer_solution`) are needed.
+
+    Parameters
+    ----------
+    Y : array_like
+        1-D samples of βy (dimensionless), in either direction (descent: decreasing).
+    k1, k2, k3 : float
+        Constants of Eq 10 (Eqs 11-13).
+
+    Returns
+    -------
+    ndarray
+        |α|/|α|(Y[0]) along ``Y``, dimensionless (1 at the first sample).
+
+    Raises
+    ------
+    ValueError
+        Where (k1+k2)e^{−Y} + (k3 − k1²)e^{−2Y} <= 0 at some sample: Eq 10 does not oscillate
+        there and the envelope is undefined.
+    """
+    Y = _checks.finite("Y", Y, "(Y = beta*y)")
+    if Y.ndim != 1 or Y.size < 1:
+        raise ValueError(f"Y must be a 1-D array of at least 1 sample, got shape {Y.shape}")
+    k1 = _checks.scalar("k1", k1)
+    k2 = _checks.scalar("k2", k2)
+    k3 = _checks.scalar("k3", k3)
+    lnE, Q = kernels.coasting_log_envelope(np.exp(-Y), k1, k2, k3)
+    if not np.all(Q > 0.0):
+        i = int(np.argmax(~(Q > 0.0)))
+        raise ValueError(
+            f"(k1+k2)e^-Y + (k3-k1^2)e^-2Y must be > 0 for the WKB envelope of Eq 10, got "
+            f"{float(Q[i])!r} at Y={float(Y[i])!r}; Eq 10 does not oscillate there: use "
+            "allen_solution or kummer_solution"
+        )
+    rel = np.exp(lnE - lnE[0])  # §7
+    if not np.all(np.isfinite(rel)):
+        raise ValueError(
+            f"coasting_wkb_envelope overflows float64 for k1={k1!r}, k2={k2!r}, k3={k3!r} "
+            f"down to Y={float(Y.min())!r}; evaluate over a shorter span of Y"
+        )
+    return rel

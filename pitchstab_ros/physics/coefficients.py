@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numpy.typing import ArrayLike
 
-from . import _checks
+from . import _checks, kernels
 from .vehicle import Vehicle
 
 _RHO_HINT = "check the density source"
@@ -12,13 +12,13 @@ _V_HINT = "the linear theory needs a moving vehicle (V > 0)"
 
 
 def _state(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, T: ArrayLike):
+    """Validated (kernel constants of the vehicle, V, rho, T)."""
     if not isinstance(vehicle, Vehicle):
         raise ValueError(f"vehicle must be a Vehicle, got {type(vehicle).__name__}")
     V = _checks.positive("V", V, "m/s", _V_HINT)
     rho = _checks.positive("rho", rho, "kg/m^3", _RHO_HINT)
     T = _checks.finite("T", T, "N", "check the thrust source")
-    mu = rho * vehicle.reference_area * vehicle.reference_length / (2.0 * vehicle.mass)  # Eq 7
-    return V, rho, T, mu
+    return kernels.vehicle_constants(vehicle), V, rho, T
 
 
 def a_coefficient(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, T: ArrayLike):
@@ -34,9 +34,7 @@ def a_coefficient(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, T: ArrayLike):
     T : array_like
         Thrust, N (along the zero-lift axis, through the c.g.).
     """
-    V, _rho, T, mu = _state(vehicle, V, rho, T)
-    L, m = vehicle.reference_length, vehicle.mass
-    return _checks.out((V / L) * mu * vehicle.CL_alpha + T / (m * V))
+    return _checks.out(kernels.a_coefficient(*_state(vehicle, V, rho, T)))
 
 
 def b_coefficient(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, T: ArrayLike):
@@ -59,12 +57,7 @@ def b_coefficient(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, T: ArrayLike):
     float or ndarray
         b, 1/s (broadcast over the inputs; a Python float for scalar inputs).
     """
-    V, _rho, T, mu = _state(vehicle, V, rho, T)
-    L, m, s = vehicle.reference_length, vehicle.mass, vehicle.sigma
-    b = (V / L) * mu * (vehicle.CL_alpha - s * (vehicle.Cm_alphadot + vehicle.Cm_q)) + T / (
-        m * V
-    )  # Eq 5
-    return _checks.out(b)
+    return _checks.out(kernels.b_coefficient(*_state(vehicle, V, rho, T)))
 
 
 def c_coefficient(
@@ -105,23 +98,11 @@ def c_coefficient(
     float or ndarray
         c, 1/s^2.
     """
-    V, rho, T, mu = _state(vehicle, V, rho, T)
+    k, V, rho, T = _state(vehicle, V, rho, T)
     V_dot = _checks.finite("V_dot", V_dot, "m/s^2", "check the acceleration source")
     rho_dot = _checks.finite("rho_dot", rho_dot, "kg/m^3/s", _RHO_HINT)
     T_dot = _checks.finite("T_dot", T_dot, "N/s", "check the thrust source")
-    L, m, s = vehicle.reference_length, vehicle.mass, vehicle.sigma
-    static = (
-        (V / L) ** 2
-        * mu
-        * s
-        * (-vehicle.Cm_alpha - vehicle.Cm_q * (mu * vehicle.CL_alpha + T * L / (m * V**2)))
-    )  # Eq 6, first line
-    a_dot = (
-        (V / L) * mu * vehicle.CL_alpha * (V_dot / V + rho_dot / rho)
-        - (T / (m * V)) * (V_dot / V)
-        + T_dot / (m * V)
-    )  # Eq 6, last line = da/dt
-    return _checks.out(static + a_dot)
+    return _checks.out(kernels.c_coefficient(k, V, rho, T, V_dot, rho_dot, T_dot))
 
 
 def level_flight_thrust(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, V_dot: ArrayLike):
@@ -139,7 +120,6 @@ def level_flight_thrust(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, V_dot: A
     V_dot : array_like
         Wanted dV/dt, m/s^2.
     """
-    V, _rho, _T, mu = _state(vehicle, V, rho, 0.0)
+    k, V, rho, _T = _state(vehicle, V, rho, 0.0)
     V_dot = _checks.finite("V_dot", V_dot, "m/s^2")
-    m, L = vehicle.mass, vehicle.reference_length
-    return _checks.out(m * V * (V_dot / V + (V / L) * mu * vehicle.CD))  # Eq 8
+    return _checks.out(kernels.level_flight_thrust(k, V, rho, V_dot))

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import special
 
-from . import _checks
+from . import _checks, kernels
 
 FAST_ETA_MAX = 10.0
 _GL_S = 6
@@ -219,3 +219,39 @@ def coulomb_fg(eta: float, rho: ArrayLike, method: str = "fast"):
     use_mp = method == "mpmath" or abs(eta) > FAST_ETA_MAX
     vals = _mp(eta, flat) if use_mp else _fast(eta, flat)
     return tuple(_checks.out(v.reshape(rho.shape)) for v in vals)
+
+
+def coulomb_amplitude_wkb(eta: float, rho: ArrayLike):
+    """Liouville/WKB Coulomb amplitude A(ρ) = √(F0² + G0²) ≈ (1 − 2η/ρ)^{−1/4} (§6, §7).
+
+    The slowly varying amplitude of the Coulomb functions (A → 1 as ρ → ∞): the exact envelope
+    of Eq 23 is R·A(p)·(Eq 29). Relative error about 1e-3 at ρ = 3 for small η, falling as
+    ρ grows; a closed form for many points where :func:`coulomb_fg` costs too much.
+
+    Parameters
+    ----------
+    eta : float
+        Sommerfeld parameter η (η0 of Eq 27), dimensionless.
+    rho : array_like
+        ρ (p = λ0 u² of Eq 24), dimensionless; ρ > 2η (outside the classically forbidden
+        region).
+
+    Returns
+    -------
+    float or ndarray
+        A, dimensionless.
+
+    Raises
+    ------
+    ValueError
+        Where ρ <= 2η: 1 − 2η/ρ <= 0 and the WKB amplitude does not exist (use coulomb_fg).
+    """
+    eta = _checks.scalar("eta", eta)
+    rho = _checks.positive("rho", rho, "(Coulomb argument)")
+    if np.any(rho <= 2.0 * eta):
+        bad = rho[rho <= 2.0 * eta].reshape(-1)[0]
+        raise ValueError(
+            f"rho must be > 2*eta = {2.0 * eta!r} for the WKB Coulomb amplitude, got {bad!r}: "
+            "there 1 - 2*eta/rho <= 0 (classically forbidden); use coulomb_fg"
+        )
+    return _checks.out(kernels.coulomb_amplitude_wkb(eta, rho))

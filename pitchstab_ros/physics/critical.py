@@ -7,23 +7,28 @@ publish "NaN where none"); all inputs must be finite.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _checks
+from . import _checks, kernels
+from .kernels import ASCENT_FACTOR_EXACT, ASCENT_FACTOR_PAPER, J0_FIRST_ZERO_Y0
 
-J0_FIRST_ZERO_Y0 = 0.8935769662791675  # first zero of Y0 (A&S Table 9.5: 0.89357 69663)
-ASCENT_FACTOR_EXACT = (2.0 / J0_FIRST_ZERO_Y0) ** 2  # (2/j)^2 = 5.009519...
-ASCENT_FACTOR_PAPER = 5.0
+__all__ = [
+    "ASCENT_FACTOR_EXACT",
+    "ASCENT_FACTOR_PAPER",
+    "J0_FIRST_ZERO_Y0",
+    "critical_altitude_ascent",
+    "critical_altitude_descent",
+    "sonin_polynomial",
+]
 
 
-def _result(values: np.ndarray, scalar_in: bool):
-    if scalar_in:
-        v = float(values.reshape(-1)[0])
-        return None if math.isnan(v) else v
-    return values
+def _call(kernel, args: tuple, method: str):
+    """The kernel on Python floats when every input is a scalar (float or None out), else on
+    the broadcast arrays (ndarray with NaN where none)."""
+    if all(np.ndim(a) == 0 for a in args):
+        return kernel(*(float(a) for a in args), method)
+    return kernel(*np.broadcast_arrays(*args), method)
 
 
 def critical_altitude_ascent(k1: ArrayLike, k2: ArrayLike, beta: ArrayLike, method: str = "exact"):
@@ -48,21 +53,12 @@ def critical_altitude_ascent(k1: ArrayLike, k2: ArrayLike, beta: ArrayLike, meth
     float, None or ndarray
         y_crit, m. None (scalar) / NaN (array) when k1 + k2 <= 0: no oscillation at all.
     """
-    scalar_in = all(np.ndim(a) == 0 for a in (k1, k2, beta))
     k1 = _checks.finite("k1", k1)
     k2 = _checks.finite("k2", k2)
     beta = _checks.positive("beta", beta, "1/m", "fit beta to the measured density")
-    if method == "exact":
-        factor = ASCENT_FACTOR_EXACT
-    elif method == "paper":
-        factor = ASCENT_FACTOR_PAPER
-    else:
+    if method not in ("exact", "paper"):
         raise ValueError(f"method must be 'exact' or 'paper', got {method!r}")
-    s = np.broadcast_to(k1 + k2, np.broadcast(k1, k2, beta).shape)
-    ok = s > 0.0
-    y = np.full(s.shape, np.nan)
-    y[ok] = np.log(factor * s[ok]) / np.broadcast_to(beta, s.shape)[ok]  # Eq 17
-    return _result(y, scalar_in)
+    return _call(kernels.critical_altitude_ascent, (k1, k2, beta), method)
 
 
 def sonin_polynomial(X: ArrayLike, k1: float, k2: float, k3: float):
@@ -103,25 +99,10 @@ def critical_altitude_descent(
         (statically unstable at altitude, c < 0: no oscillation whose envelope could turn), or
         for "eq18" when 4k1 − k3/k2 <= 0.
     """
-    scalar_in = all(np.ndim(a) == 0 for a in (k1, k2, k3, beta))
     k1 = _checks.finite("k1", k1)
     k2 = _checks.finite("k2", k2)
     k3 = _checks.finite("k3", k3)
     beta = _checks.positive("beta", beta, "1/m", "fit beta to the measured density")
     if method not in ("exact", "eq18", "allen"):
         raise ValueError(f"method must be 'exact', 'eq18' or 'allen', got {method!r}")
-    shape = np.broadcast(k1, k2, k3, beta).shape
-    k1, k2, k3, beta = (np.broadcast_to(a, shape) for a in (k1, k2, k3, beta))
-    ok = (k1 > 0.0) & (k2 > 0.0)
-    X = np.full(shape, np.nan)
-    eps = np.where(ok, k3 / np.where(k2 == 0.0, 1.0, k2), 0.0)
-    if method == "exact":
-        X[ok] = 2.0 * k1[ok] - eps[ok] + np.sqrt(4.0 * k1[ok] ** 2 + eps[ok] ** 2)  # §5 X*
-    elif method == "eq18":
-        X[ok] = 4.0 * k1[ok] - eps[ok]  # Eq 18
-    else:
-        X[ok] = 4.0 * k1[ok]  # Allen
-    good = ok & (X > 0.0)
-    y = np.full(shape, np.nan)
-    y[good] = np.log(X[good]) / beta[good]
-    return _result(y, scalar_in)
+    return _call(kernels.critical_altitude_descent, (k1, k2, k3, beta), method)

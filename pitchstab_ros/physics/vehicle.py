@@ -8,7 +8,7 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from . import _checks
+from . import _checks, kernels
 
 RATE_REFERENCES = ("L/V", "c/2V")
 
@@ -98,7 +98,7 @@ class Vehicle:
     def mu(self, rho: ArrayLike) -> float | _checks.FloatArray:
         """μ = ρ S L / (2 m) (Eq 7), dimensionless, for density ``rho`` in kg/m^3 (> 0)."""
         r = _checks.positive("rho", rho, "kg/m^3", "check the density source")
-        return _checks.out(r * self.reference_area * self.reference_length / (2.0 * self.mass))
+        return _checks.out(kernels.mu(kernels.vehicle_constants(self), r))
 
     @classmethod
     def from_mapping(cls, params: Mapping[str, Any]) -> Vehicle:

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import cumulative_trapezoid
 
-from . import _checks
+from . import _checks, kernels
 
 
 def sonin_indicator(b: ArrayLike, c: ArrayLike, c_dot: ArrayLike):
@@ -32,7 +31,7 @@ def sonin_indicator(b: ArrayLike, c: ArrayLike, c_dot: ArrayLike):
     b = _checks.finite("b", b, "1/s")
     c = _checks.finite("c", c, "1/s^2")
     c_dot = _checks.finite("c_dot", c_dot, "1/s^3")
-    return _checks.out(c_dot + 2.0 * b * c)  # §5
+    return _checks.out(kernels.sonin_indicator(b, c, c_dot))
 
 
 def envelope_rate(b: ArrayLike, c: ArrayLike, c_dot: ArrayLike):
@@ -59,13 +58,12 @@ def envelope_rate(b: ArrayLike, c: ArrayLike, c_dot: ArrayLike):
     b = _checks.finite("b", b, "1/s")
     c = _checks.finite("c", c, "1/s^2")
     c_dot = _checks.finite("c_dot", c_dot, "1/s^3")
+    if scalar_in:
+        return kernels.envelope_rate(float(b), float(c), float(c_dot)) if c > 0.0 else None
     b, c, c_dot = np.broadcast_arrays(b, c, c_dot)
     ok = c > 0.0
     r = np.full(b.shape, np.nan)
-    r[ok] = (c_dot[ok] + 2.0 * b[ok] * c[ok]) / (4.0 * c[ok])  # §8
-    if scalar_in:
-        v = float(r.reshape(-1)[0])
-        return None if np.isnan(v) else v
+    r[ok] = kernels.envelope_rate(b[ok], c[ok], c_dot[ok])
     return r
 
 
@@ -112,7 +110,7 @@ def wkb_envelope(t: ArrayLike, b: ArrayLike, c: ArrayLike, b_dot: ArrayLike | No
         label = "c"
     else:
         bd = np.broadcast_to(_checks.finite("b_dot", b_dot, "1/s^2"), t.shape)
-        omega2 = c - 0.25 * b * b - 0.5 * bd  # §7 Liouville
+        omega2 = kernels.liouville_omega2(b, c, bd)
         label = "Omega^2 = c - b^2/4 - b_dot/2"
     if not np.all(omega2 > 0.0):
         i = int(np.argmax(~(omega2 > 0.0)))
@@ -121,5 +119,4 @@ def wkb_envelope(t: ArrayLike, b: ArrayLike, c: ArrayLike, b_dot: ArrayLike | No
             f"at t={float(t[i])!r}; "
             "the motion is not oscillatory there: use the exact solutions or the c <= 0 check"
         )
-    damping = np.exp(-0.5 * cumulative_trapezoid(b, t, initial=0.0))
-    return (omega2[0] / omega2) ** 0.25 * damping  # §7
+    return np.exp(kernels.wkb_log_envelope(t, b, omega2))

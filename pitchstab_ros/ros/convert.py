@@ -20,6 +20,7 @@ from pitchstab_ros.monitor.outputs import ENVELOPE_JOINT
 
 __all__ = [
     "LEVEL_BYTES",
+    "EnvelopeMessages",
     "diagnostic_array",
     "duration_msg",
     "envelope_message",
@@ -116,3 +117,35 @@ def envelope_message(a: Assessment) -> JointTrajectory:
         for t, e in envelope_points(a)
     ]
     return msg
+
+
+class EnvelopeMessages:
+    """Builds ``~/envelope`` messages like :func:`envelope_message`, reusing its points.
+
+    A 200-point JointTrajectory costs about 1 ms of Python to build from scratch; the horizon
+    grid is the same tick after tick, so the points (and their time_from_start) are kept and
+    only the positions are written. A message is serialized when it is published, so reusing the
+    points for the next one is safe; do not keep a returned message past the next call.
+    """
+
+    def __init__(self) -> None:
+        self._pool: list[JointTrajectoryPoint] = []
+        self._times: list[float] = []
+
+    def build(self, a: Assessment) -> JointTrajectory:
+        """The envelope message of ``a`` (header.stamp = ``a.t``)."""
+        pts = envelope_points(a)
+        pool, times = self._pool, self._times
+        while len(pool) < len(pts):
+            pool.append(JointTrajectoryPoint(positions=[0.0]))
+            times.append(math.nan)
+        for i, (t, e) in enumerate(pts):
+            p = pool[i]
+            if times[i] != t:
+                p.time_from_start = duration_msg(t)
+                times[i] = t
+            p.positions[0] = e
+        msg = JointTrajectory(joint_names=[ENVELOPE_JOINT])
+        msg.header.stamp = time_msg(a.t)
+        msg.points = pool[: len(pts)]
+        return msg

@@ -30,7 +30,9 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -66,8 +68,8 @@ from pitchstab_ros.monitor import (
 )
 
 from .convert import (
+    EnvelopeMessages,
     diagnostic_array,
-    envelope_message,
     import_message,
     multiarray_message,
     status_message,
@@ -129,6 +131,10 @@ class PitchstabMonitor(Node):
         self._params_rejected = 0
         self._ticks = 0
         self._warnings = 0
+        # Processing time of the callbacks that completed ticks (s): to the warning, and in all.
+        self._to_warning: deque[float] = deque(maxlen=512)
+        self._tick_callback: deque[float] = deque(maxlen=512)
+        self._envelopes = EnvelopeMessages()
 
         self._pub_warning = self._publisher("warning", DiagnosticStatus)
         self._pub_coefficients = self._publisher("coefficients", Float64MultiArray)
@@ -171,8 +177,7 @@ class PitchstabMonitor(Node):
                 ),
                 name,
                 self._hardware_id,
-            ),
-            now,
+            )
         )
         inputs = ", ".join(f"{n} ({t})" for n, t in self._input_types.items())
         self.get_logger().info(
@@ -223,13 +228,17 @@ class PitchstabMonitor(Node):
         stamped = msgtype != _F64
         received = self._received
 
+        perf = time.perf_counter
+
         def on_message(msg: Any) -> None:
             try:
+                t0 = perf()
                 received[input_name] += 1
                 t = math.nan if stamped else clock.now().nanoseconds * 1e-9
                 out = self._monitor.push(sample_from_message(input_name, msgtype, msg, t))
                 if out:
-                    self._publish_assessments(out)
+                    self._publish_assessments(out, t0)
+                    self._tick_callback.append(perf() - t0)
             except Exception as exc:  # never into the executor: log and count
                 self._failed(f"{input_name} input", exc)
 
@@ -288,19 +297,21 @@ class PitchstabMonitor(Node):
             self._failed("post-set-parameters callback", exc)
 
     # ------------------------------------------------------------------ publishing
-    def _publish_assessments(self, assessments: Sequence[Assessment]) -> None:
+    def _publish_assessments(self, assessments: Sequence[Assessment], t0: float = math.nan) -> None:
         name = self.get_name()
         for a in assessments:
             if self._gate.should_publish(a):  # first: the warning is the urgent one
-                self._publish_warning_fields(warning_status(a, name, self._hardware_id), a.t)
+                self._publish_warning_fields(warning_status(a, name, self._hardware_id))
+                if not math.isnan(t0):
+                    self._to_warning.append(time.perf_counter() - t0)
             label, data = multiarray_fields(a, "coefficients")
             self._pub_coefficients.publish(multiarray_message(label, data))
             label, data = multiarray_fields(a, "forecast")
             self._pub_forecast.publish(multiarray_message(label, data))
-            self._pub_envelope.publish(envelope_message(a))
+            self._pub_envelope.publish(self._envelopes.build(a))
             self._ticks += 1
 
-    def _publish_warning_fields(self, fields: StatusFields, t: float) -> None:
+    def _publish_warning_fields(self, fields: StatusFields) -> None:
         msg = status_message(fields, self._hardware_id)
         self._pub_warning.publish(msg)
         self._last_warning = msg
@@ -327,6 +338,8 @@ class PitchstabMonitor(Node):
             ("parameter_sets_accepted", str(self._params_accepted)),
             ("parameter_sets_rejected", str(self._params_rejected)),
             ("use_sim_time", str(self.get_parameter("use_sim_time").value).lower()),
+            *_timing("warning_latency_ms", self._to_warning),
+            *_timing("tick_callback_ms", self._tick_callback),
         ]
         return StatusFields(level, f"{self.get_name()}: node", msg, "", tuple(values))
 
@@ -358,6 +371,17 @@ class PitchstabMonitor(Node):
     def config(self) -> MonitorConfig:
         """The configuration in effect."""
         return self._config
+
+
+def _timing(key: str, samples: deque[float]) -> list[tuple[str, str]]:
+    """Median and max (ms) of recent processing times, as diagnostics key-values."""
+    if not samples:
+        return []
+    xs = sorted(samples)
+    return [
+        (f"{key}.median", f"{1e3 * xs[len(xs) // 2]:.3f}"),
+        (f"{key}.max", f"{1e3 * xs[-1]:.3f}"),
+    ]
 
 
 def spin_until_shutdown(executor: Any, slice_s: float = 1.0) -> None:

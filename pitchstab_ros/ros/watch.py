@@ -101,8 +101,9 @@ def _first(values: Mapping[str, float], keys: Iterable[str]) -> float:
 class WarningEvent:
     """A warning as raised: a change of level or reason on ``~/warning``.
 
-    ``t`` is seconds on the watcher's clock (sim time from ``/clock`` when it is published, else
-    Unix time, see ``WatchState.time_source``); ``altitude`` in m (NaN if not known at the time).
+    ``t`` (s) is the assessment time the monitor puts in its ``t`` key-value (its clock: sim time
+    under ``use_sim_time``); without one, the watcher's clock on arrival (``/clock`` when it is
+    published, else Unix time). ``altitude`` in m (NaN if not known at the time).
     """
 
     t: float
@@ -499,7 +500,9 @@ class WatchNode:
     """The rclpy side of the watcher: owns a node whose subscriptions update a :class:`WatchState`.
 
     Callbacks run in whatever executor spins ``self.node``; they take ``self.lock`` so a render
-    loop in another thread can read the state safely.
+    loop in another thread can read the state safely. With ``follow_inputs=False`` the
+    subscriptions to ``/clock`` and the input topics wait for :meth:`follow_inputs` (a simulator
+    started with ``--wait-for-subscribers`` then waits for this node's say-so).
     """
 
     def __init__(
@@ -509,17 +512,12 @@ class WatchNode:
         altitude_topic: str | None = "altitude",
         velocity_topic: str | None = "velocity",
         diagnostics_topic: str = "/diagnostics",
+        follow_inputs: bool = True,
     ) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-        from rclpy.qos import (
-            DurabilityPolicy,
-            QoSProfile,
-            ReliabilityPolicy,
-            qos_profile_sensor_data,
-        )
-        from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import Float64, Float64MultiArray
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Float64MultiArray
 
         self.state = state
         self.lock = threading.Lock()
@@ -545,13 +543,25 @@ class WatchNode:
             n.create_subscription(
                 DiagnosticArray, diagnostics_topic, self._on_diagnostics, reliable
             ),
-            n.create_subscription(
-                Clock,
-                "/clock",
-                self._on_clock,
-                QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
-            ),
         ]
+        self._inputs = (altitude_topic, velocity_topic)
+        self._following = False
+        if follow_inputs:
+            self.follow_inputs()
+
+    def follow_inputs(self) -> None:
+        """Subscribe to ``/clock`` and the altitude and velocity inputs (once)."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float64
+
+        if self._following:
+            return
+        self._following = True
+        n = self.node
+        best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self._subs.append(n.create_subscription(Clock, "/clock", self._on_clock, best_effort))
+        altitude_topic, velocity_topic = self._inputs
         if altitude_topic:
             self._subs.append(
                 n.create_subscription(

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from pitchstab_ros.monitor.truth import envelope_peaks, last_zero_crossing
 from pitchstab_ros.physics.coasting import allen_basis, coasting_constants
@@ -222,6 +223,7 @@ def y0_branch_initial_state(
     altitude0: float,
     V0: float,
     amplitude: float,
+    basis: str = "allen",
 ) -> tuple[float, float]:
     """α0 (rad) and α̇0 (rad/s) that put a coasting ascent on the Y0 branch of Eq 15 (C1 = 0).
 
@@ -229,10 +231,48 @@ def y0_branch_initial_state(
     there shows α stopping to oscillate at the forecast (``config/scenarios/coasting_ascent``).
     ``amplitude`` (rad) is the local oscillation amplitude at the start,
     E·√(Y0(z)² + Y1(z)²) with E = exp(k1 e^{−Y}); α̇ = α_Y β V0 sin γ0 (Eq 9).
+
+    ``basis``:
+
+    - ``"allen"``: Allen's E·Y0(z) evaluated at ``altitude0``. It solves Eq 10 only when
+      k3 = k1² (EQUATIONS §4): for the shipped finned missile (k3 − k1² = −61) it starts the
+      flight with a J0 admixture that puts the last zero of α 1.55 km *above* Eq 17 even in the
+      linear, gravity-free limit (the shipped scenario's values come from this basis);
+    - ``"exact"``: the solution of Eq 10 itself that tends to E·Y0(z) high up (where the
+      k3 − k1² term is negligible, z = 0.05), integrated down to ``altitude0`` (DOP853,
+      rtol 1e-12). Its last zero is Eq 17's altitude to a few metres (linear, g = 0).
+
+    Raises ValueError when k1 + k2 <= 0 (no oscillation, no Y0 branch) or ``basis`` is unknown.
     """
-    k1, k2, _k3, _d0 = coasting_constants(vehicle, rho0, beta, gamma0)
+    if basis not in ("allen", "exact"):
+        raise ValueError(f"basis must be 'allen' or 'exact', got {basis!r}")
+    k1, k2, k3, _d0 = (float(x) for x in coasting_constants(vehicle, rho0, beta, gamma0))
+    s = k1 + k2
+    if not s > 0.0:
+        raise ValueError(
+            f"k1 + k2 must be > 0 for a Y0 branch (an oscillating ascent), got {s!r}; check "
+            "the vehicle (Cm_alpha < 0) and gamma0 > 0"
+        )
     Y = beta * altitude0
-    _f1, _f1d, f2, f2d = allen_basis(Y, k1, k2)
-    z = 2.0 * math.sqrt(k1 + k2) * math.exp(-0.5 * Y)  # Eq 16
+    _f1, _f1d, f2, f2d = (float(x) for x in allen_basis(Y, k1, k2))
+    if basis == "exact":
+        Y_hi = max(Y, math.log(4.0 * s / _Z_BRANCH**2))  # where z = 2√s e^{−Y/2} = _Z_BRANCH
+        _g1, _g1d, h2, h2d = (float(x) for x in allen_basis(Y_hi, k1, k2))
+
+        def eq10(YY: float, u: np.ndarray) -> list[float]:
+            x = math.exp(-YY)
+            return [u[1], -2.0 * k1 * x * u[1] - (k2 * x + k3 * x * x) * u[0]]  # Eq 10
+
+        if Y_hi > Y:
+            sol = solve_ivp(eq10, (Y_hi, Y), [h2, h2d], method="DOP853", rtol=1e-12, atol=1e-14)
+            if not sol.success:
+                raise ValueError(f"Eq 10 integration failed: {sol.message}")
+            f2, f2d = float(sol.y[0, -1]), float(sol.y[1, -1])
+    z = 2.0 * math.sqrt(s) * math.exp(-0.5 * Y)  # Eq 16
     C2 = amplitude / math.hypot(f2, f2d / (0.5 * z))
     return float(C2 * f2), float(C2 * f2d * beta * V0 * math.sin(gamma0))
+
+
+# z where the exact Y0 branch is matched to Allen's E·Y0(z): the k3 − k1² term of Eq 10's normal
+# form is (k3 − k1²) z²/(4(k1+k2)²) of the k1 + k2 term there (negligible).
+_Z_BRANCH = 0.05

@@ -49,8 +49,9 @@ from node_harness import (
     write_params,
 )
 from rcl_interfaces.msg import ParameterType
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, NavSatFix, Temperature
 from std_msgs.msg import Float64, Float64MultiArray
@@ -605,6 +606,57 @@ def test_bad_samples_are_counted_and_the_node_keeps_running(run):
     last = [st for a in run.diagnostics for st in a.status if st.name == name][-1]
     # Float64 inputs go out once per tick: 10 NaN velocities in that second.
     assert int(key_values(last).get("rejected.nan", "0")) == round(TICK_HZ)
+
+
+def test_qos_of_inputs_and_outputs(run):
+    """Inputs: best effort by default, reliable where qos_overrides say so; outputs per DESIGN."""
+    node = run.probe.node
+
+    def sub_qos(topic):
+        infos = [
+            i
+            for i in node.get_subscriptions_info_by_topic(topic)
+            if i.node_name != "pitchstab_test_probe"
+        ]
+        assert len(infos) == 1, (topic, infos)
+        return infos[0].qos_profile
+
+    def pub_qos(topic):
+        infos = node.get_publishers_info_by_topic(topic)
+        assert len(infos) == 1, (topic, infos)
+        return infos[0].qos_profile
+
+    a, d = run.nodes["a"].proc, run.nodes["d"].proc
+    assert sub_qos(d.topic("velocity")).reliability == ReliabilityPolicy.BEST_EFFORT
+    assert sub_qos(d.topic("velocity")).durability == DurabilityPolicy.VOLATILE
+    assert sub_qos(a.topic("velocity")).reliability == ReliabilityPolicy.RELIABLE  # overridden
+    w = pub_qos(d.topic("~/warning"))
+    assert (w.reliability, w.durability) == (
+        ReliabilityPolicy.RELIABLE,
+        DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    for topic, durability in (
+        ("~/coefficients", DurabilityPolicy.VOLATILE),
+        ("~/forecast", DurabilityPolicy.TRANSIENT_LOCAL),
+        ("~/envelope", DurabilityPolicy.VOLATILE),
+    ):
+        q = pub_qos(d.topic(topic))
+        assert (q.reliability, q.durability) == (ReliabilityPolicy.RELIABLE, durability), topic
+
+
+def test_parameter_descriptors(run):
+    d = run.nodes["d"]
+    client = run.probe.node.create_client(DescribeParameters, f"{d.proc.fqn}/describe_parameters")
+    names = ["vehicle.mass", "inputs.velocity.type", "flight.flight_path_angle", "forecast.points"]
+    res = run.probe.call(client, DescribeParameters.Request(names=names))
+    desc = {x.name: x for x in res.descriptors}
+    mass = desc["vehicle.mass"]
+    assert mass.type == ParameterType.PARAMETER_DOUBLE and "kg" in mass.description
+    assert mass.floating_point_range[0].from_value == 0.0 and not mass.read_only
+    assert desc["inputs.velocity.type"].read_only
+    assert "geometry_msgs/msg/TwistStamped" in desc["inputs.velocity.type"].additional_constraints
+    assert desc["flight.flight_path_angle"].dynamic_typing
+    assert desc["forecast.points"].integer_range[0].from_value == 2
 
 
 def test_clean_exit_on_sigint_and_sigterm(run):

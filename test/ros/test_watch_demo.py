@@ -75,6 +75,58 @@ def test_vectors_are_read_by_label_not_position():
         level_from_msg(b"\x01\x02")
 
 
+def _record(t: np.ndarray, alpha: np.ndarray):
+    from pitchstab_ros.demo import FlightRecord
+
+    rec = FlightRecord()
+    rec.alpha_t, rec.alpha = list(t), list(alpha)
+    rec.altitude_t, rec.altitude = list(t), list(50000.0 - 500.0 * t)  # 500 m/s down
+    return rec
+
+
+def test_true_onset_finds_what_the_truth_did():
+    from pitchstab_ros.demo import true_onset
+
+    t = np.linspace(0.0, 60.0, 12001)
+    omega = 2.0 * np.pi  # 1 Hz: half cycles of 0.5 s
+    # Envelope shrinking to a minimum at t = 25 s, then growing: the onset is the minimum.
+    env = np.exp(0.02 * (t - 25.0) ** 2 / 10.0)
+    on = true_onset(_record(t, env * np.sin(omega * t + 0.3)))
+    assert on.kind == "growth"
+    assert on.t == pytest.approx(25.0, abs=0.6)  # within about one half cycle
+    assert on.altitude == pytest.approx(50000.0 - 500.0 * on.t, abs=1.0)
+    # Damped throughout: nothing.
+    on = true_onset(_record(t, np.exp(-0.05 * t) * np.sin(omega * t + 0.3)))
+    assert (on.kind, on.t) == ("none", None)
+    # Diverging without oscillating (statically unstable): from the start.
+    on = true_onset(_record(t, 1e-3 * np.exp(0.1 * t)))
+    assert (on.kind, on.t) == ("diverges", 0.0)
+    # Oscillates, then drifts one way for good (coasting ascent above its critical altitude).
+    drift = np.where(t < 20.0, np.sin(omega * t + 0.3), 0.0) + np.where(t >= 20.0, -(t - 20.0), 0)
+    on = true_onset(_record(t, drift))
+    assert on.kind == "stops_oscillating"
+    assert 19.0 < on.t <= 20.0
+
+
+def test_plot_is_a_png_even_with_little_data(tmp_path):
+    from pitchstab_ros.demo import DemoScenario, Envelope, true_onset, write_plot
+    from pitchstab_ros.ros.watch import WarningEvent
+
+    t = np.linspace(0.0, 30.0, 3001)
+    rec = _record(t, np.exp(0.004 * (t - 12.0) ** 2) * np.sin(2.0 * np.pi * t + 0.3))
+    rec.envelopes = [Envelope(10.0, np.linspace(0, 5, 50), np.exp(-0.01 * np.linspace(0, 5, 50)))]
+    rec.forecast_t, rec.critical_altitude = [1.0, 2.0], [44000.0, 44100.0]
+    timeline = [
+        WarningEvent(0.5, Level.OK, "ok", "fine"),
+        WarningEvent(8.0, Level.WARN, "critical_altitude_ahead", "soon"),
+        WarningEvent(13.0, Level.ERROR, "envelope_growing", "now"),
+    ]
+    sc = DemoScenario("synthetic", tmp_path / "s.yaml", "", 30.0, "v", tmp_path / "v.yaml")
+    for i, (r, tl) in enumerate([(rec, timeline), (_record(t[:2], t[:2]), [])]):
+        png = write_plot(tmp_path / f"p{i}.png", sc, r, tl, true_onset(r))
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 @pytest.mark.ros
 def test_watch_once_gets_the_latched_warning_as_a_late_joiner():
     import rclpy
@@ -233,17 +285,17 @@ def test_demo_stops_its_children_on_ctrl_c(tmp_path):
         env=os.environ.copy(),
     )
     try:
-        # Wait (with a timeout) until the flight is under way: the monitor has sent a status.
+        # Wait (with a timeout) until the flight is under way: the 10 % progress line.
         sel = selectors.DefaultSelector()
         sel.register(proc.stdout, selectors.EVENT_READ)
         seen, deadline = "", time.monotonic() + 60
-        while time.monotonic() < deadline and not re.search(r"^t=\s*[\d.]+ s ", seen, re.M):
+        while time.monotonic() < deadline and "[ 10%]" not in seen:
             if sel.select(timeout=1.0):
                 line = proc.stdout.readline()
                 if not line:
                     break
                 seen += line
-        assert re.search(r"^t=\s*[\d.]+ s ", seen, re.M), seen + proc.stderr.read()
+        assert "[ 10%]" in seen, seen + proc.stderr.read()
         kids = _children(proc.pid)
         assert len(kids) == 2, kids  # the simulator and the monitor
         proc.send_signal(signal.SIGINT)

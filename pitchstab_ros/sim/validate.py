@@ -1,0 +1,431 @@
+"""The monitor against the truth: fly a scenario, feed its noisy sensors to the monitor, score it.
+
+``python -m pitchstab_ros.sim.validate`` prints one row per scenario (the README's figures).
+
+Each scenario is flown by the nonlinear simulation (Eqs 1-3, with gravity unless the scenario
+says ``gravity: false``), its sensors sampled with their seeded noise, and the samples fed in
+time order to a :class:`~pitchstab_ros.monitor.Monitor` configured exactly as the node and the
+replay are: ``config/pitchstab.yaml`` then the scenario's vehicle file. The monitor's verdicts are
+then measured against the true α of the simulation (sampled at :data:`TRUTH_RATE_HZ`).
+
+What the true α did (``truth_event``), in this order of precedence:
+
+``diverges``
+    fewer than two zero crossings and |α| ends more than twice its start (c <= 0: no
+    oscillation): the growth starts with the record, ``truth_t`` = 0.
+``envelope_turn``
+    the envelope of |α| turns from shrinking to growing (a descent below its critical
+    altitude). The envelope is the mean of two successive half-cycle peaks of |α| (so the slow
+    trim offset that gravity gives α does not make it zig-zag), and the turn is the first
+    envelope value that is the smallest so far and is followed by three growing cycles
+    (:func:`pitchstab_ros.sim.analysis.envelope_turn`): the end of the long shrinking phase.
+    A later shrink and regrowth (near terminal speed the path steepens, the coasting theory no
+    longer holds and ċ + 2bc may turn positive again) does not move it. The "last turn that lasts
+    to the end" (:func:`pitchstab_ros.monitor.truth.envelope_growth_onset`) is not used: on raw
+    half-cycle peaks the offset makes it miss the turn altogether, and a late regrowth would
+    move it to the wrong place.
+``stops_oscillating``
+    after its last zero crossing, |α| grows to the end of the record (no further peak), for
+    longer than the last half cycle took: α drifts without oscillating (tumbling), as in a
+    coasting ascent above its critical altitude (Eq 17). ``truth_t`` is the last zero crossing.
+``none``
+    damped throughout.
+
+The forecast is the monitor's ``critical_altitude_m`` (descent: the Sonin root X*; ascent: the
+Y0 zero of Eq 17), compared with the true altitude at ``truth_t``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from pitchstab_ros import paths
+from pitchstab_ros.monitor import (
+    Assessment,
+    Level,
+    Monitor,
+    MonitorConfig,
+    config_from_parameters,
+    load_params_files,
+)
+from pitchstab_ros.monitor.truth import last_zero_crossing
+
+from .analysis import FlightSummary, summarize
+from .scenario import Scenario, load_scenario, scenario_names
+from .sensors import monitor_samples, sample_sensors
+
+__all__ = [
+    "TRUTH_EVENTS",
+    "TRUTH_RATE_HZ",
+    "ValidationResult",
+    "format_table",
+    "main",
+    "monitor_config_for",
+    "validate_scenario",
+]
+
+NAN = math.nan
+TRUTH_RATE_HZ = 200.0  # the true α is scored at this rate (above 20 samples per pitch cycle)
+TRUTH_EVENTS = ("diverges", "envelope_turn", "stops_oscillating", "none")
+# "Stops oscillating": after its last zero, α drifts for longer than this many times the last half
+# cycle. 1: the pitch period lengthens as a coasting vehicle climbs (√c falls with the density),
+# so the next half cycle, had there been one, would take at least as long as the last.
+_QUIET_HALF_CYCLES = 1.0
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    """The monitor on one simulated flight, scored against the true α (SI; NaN where n/a).
+
+    Times are sim time from the start (s), altitudes the true altitude at that time (m).
+    Forecasts are the monitor's ``critical_altitude_m`` (m).
+    """
+
+    name: str
+    seed: int
+    t_end: float  # s, where the flight stopped
+    stop_reason: str
+    ticks: int  # forecast ticks (assessments) produced
+    first_assessed_t: float  # first tick past warm-up (not STALE), s
+    # truth (see the module docstring)
+    truth_event: str
+    truth_t: float
+    truth_altitude: float
+    envelope_turn_t: float
+    envelope_turn_altitude: float
+    envelope_growth: float  # largest envelope after the turn / the envelope at the turn
+    last_zero_t: float
+    last_zero_altitude: float
+    alpha_max: float  # rad
+    # the forecast
+    forecast_at_first_warn: float  # at the first WARN tick
+    forecast_at_truth: float  # at the last tick at or before truth_t
+    forecast_approach_min: float  # over the ticks from the first assessed one to truth_t
+    forecast_approach_max: float
+    forecast_flight_min: float  # over the whole flight
+    forecast_flight_max: float
+    # warnings
+    first_warn_t: float
+    first_warn_altitude: float
+    first_warn_reason: str
+    first_error_t: float
+    first_error_altitude: float
+    first_error_reason: str
+    alpha_at_first_error: float  # true |α| then, rad
+    warn_ticks: int
+    error_ticks: int
+    error_ticks_after_warmup: int  # ticks from the first assessed one to the first ERROR; -1: none
+    verdicts: dict[str, int] = field(default_factory=dict)  # "LEVEL reason" -> ticks
+    summary: FlightSummary | None = field(default=None, repr=False, compare=False)
+    assessments: tuple[Assessment, ...] = field(default=(), repr=False, compare=False)
+
+    @property
+    def warn_lead_s(self) -> float:
+        """How long the first WARN came before the true event (s; > 0: before it)."""
+        return self.truth_t - self.first_warn_t
+
+    @property
+    def forecast_error_at_first_warn(self) -> float:
+        """Forecast at the first WARN minus the true altitude of the event, m."""
+        return self.forecast_at_first_warn - self.truth_altitude
+
+    @property
+    def forecast_error_at_truth(self) -> float:
+        """Forecast made when the event happened minus its true altitude, m."""
+        return self.forecast_at_truth - self.truth_altitude
+
+    @property
+    def any_error(self) -> bool:
+        return self.error_ticks > 0
+
+
+def monitor_config_for(scenario: Scenario) -> MonitorConfig:
+    """The monitor's configuration for ``scenario``: ``config/pitchstab.yaml`` then its vehicle
+    file (what the node and the replay load); an inline vehicle is given as the same values."""
+    base = paths.config_file("pitchstab.yaml")
+    vehicle: Any = None
+    if scenario.source is not None:
+        data = yaml.safe_load(Path(scenario.source).read_text())
+        vehicle = data.get("vehicle") if isinstance(data, dict) else None
+    if isinstance(vehicle, str):
+        values = load_params_files([base, paths.vehicle_file(vehicle)])
+    else:
+        values = load_params_files([base])
+        v = scenario.vehicle
+        values.update(
+            {
+                "vehicle.name": scenario.vehicle_name,
+                "vehicle.mass": v.mass,
+                "vehicle.pitch_inertia": v.pitch_inertia,
+                "vehicle.reference_area": v.reference_area,
+                "vehicle.reference_length": v.reference_length,
+                "vehicle.CL_alpha": v.CL_alpha,
+                "vehicle.CD": v.CD,
+                "vehicle.Cm_alpha": v.Cm_alpha,
+                "vehicle.Cm_alphadot": v.Cm_alphadot,
+                "vehicle.Cm_q": v.Cm_q,
+                "vehicle.rate_reference": "L/V",  # Vehicle holds qL/V derivatives
+            }
+        )
+    return config_from_parameters(values)
+
+
+def _truth_event(t: np.ndarray, alpha: np.ndarray, fs: FlightSummary) -> tuple[str, float]:
+    crossings = np.flatnonzero(np.signbit(alpha[1:]) != np.signbit(alpha[:-1]))
+    if crossings.size < 2:
+        if abs(alpha[-1]) > 2.0 * max(abs(alpha[0]), 1e-12):
+            return "diverges", float(t[0])
+        return "none", NAN
+    if math.isfinite(fs.envelope_turn_t):
+        return "envelope_turn", fs.envelope_turn_t
+    last = last_zero_crossing(t, alpha)
+    if last is None:
+        return "none", NAN
+    # Drifting, not oscillating: |α| grows from the last zero to the end of the record, and the
+    # record goes on for longer than the last half cycle took (a damped oscillation would have
+    # peaked and come back through zero by then).
+    last_half_cycle = float(t[crossings[-1]] - t[crossings[-2]])
+    tail = np.abs(alpha[crossings[-1] + 1 :])
+    if (
+        t[-1] - last > _QUIET_HALF_CYCLES * last_half_cycle
+        and tail.size >= 3
+        and int(np.argmax(tail)) >= tail.size - 2
+    ):
+        return "stops_oscillating", float(last)
+    return "none", NAN
+
+
+def _first(out: Sequence[Assessment], level: Level) -> Assessment | None:
+    return next((a for a in out if a.level == level), None)
+
+
+def _span(values: list[float]) -> tuple[float, float]:
+    v = [x for x in values if math.isfinite(x)]
+    return (min(v), max(v)) if v else (NAN, NAN)
+
+
+def validate_scenario(
+    name: str | Path, seed: int | None = None, *, keep_assessments: bool = False
+) -> ValidationResult:
+    """Fly scenario ``name`` (a shipped name or a scenario file), feed its noisy sensor samples
+    to the monitor in time order and score the verdicts against the true α.
+
+    Parameters
+    ----------
+    name : str or Path
+        A scenario of ``config/scenarios/`` by name, or a scenario file.
+    seed : int, optional
+        Sensor-noise seed (default: the scenario's own, as in its bag).
+    keep_assessments : bool
+        Keep every assessment in the result (``assessments``), e.g. to plot.
+
+    Returns
+    -------
+    ValidationResult
+    """
+    sc = load_scenario(name)
+    seed = sc.seed if seed is None else int(seed)
+    traj = sc.simulate()
+    streams = sample_sensors(traj, sc.sensors, seed)
+    monitor = Monitor(monitor_config_for(sc))
+    out: list[Assessment] = []
+    for s in monitor_samples(streams):
+        out.extend(monitor.push(s))
+
+    fs = summarize(sc, traj, rate_hz=TRUTH_RATE_HZ, warn_time_s=monitor.config.warn_time_s)
+    t = np.arange(0.0, traj.t_end, 1.0 / TRUTH_RATE_HZ)
+    alpha = traj.sample(t).alpha
+    event, t_event = _truth_event(t, alpha, fs)
+
+    def y_at(tt: float) -> float:
+        return float(traj.altitude(min(tt, traj.t_end))) if math.isfinite(tt) else NAN
+
+    assessed = [a for a in out if a.level != Level.STALE]
+    t_assessed = assessed[0].t if assessed else NAN
+    warn = _first(out, Level.WARN)
+    err = _first(out, Level.ERROR)
+    crit = [a.critical_altitude_m for a in out]
+    approach = [
+        a.critical_altitude_m
+        for a in assessed
+        if not math.isfinite(t_event) or a.t <= t_event + 1e-9
+    ]
+    before = [a for a in out if math.isfinite(t_event) and a.t <= t_event + 1e-9]
+    at_truth = next(
+        (a.critical_altitude_m for a in reversed(before) if math.isfinite(a.critical_altitude_m)),
+        NAN,
+    )
+    err_after = -1
+    if err is not None and assessed:
+        err_after = sum(1 for a in assessed if a.t < err.t)
+    verdicts = Counter(f"{a.level.name} {a.reason}" for a in out)
+    a_min, a_max = _span(approach)
+    f_min, f_max = _span(crit)
+    return ValidationResult(
+        name=sc.name,
+        seed=seed,
+        t_end=traj.t_end,
+        stop_reason=traj.stop_reason,
+        ticks=len(out),
+        first_assessed_t=t_assessed,
+        truth_event=event,
+        truth_t=t_event,
+        truth_altitude=y_at(t_event),
+        envelope_turn_t=fs.envelope_turn_t,
+        envelope_turn_altitude=fs.envelope_turn_altitude,
+        envelope_growth=fs.envelope_turn_growth,
+        last_zero_t=fs.last_zero_t,
+        last_zero_altitude=fs.last_zero_altitude,
+        alpha_max=fs.alpha_max,
+        forecast_at_first_warn=warn.critical_altitude_m if warn is not None else NAN,
+        forecast_at_truth=at_truth,
+        forecast_approach_min=a_min,
+        forecast_approach_max=a_max,
+        forecast_flight_min=f_min,
+        forecast_flight_max=f_max,
+        first_warn_t=warn.t if warn is not None else NAN,
+        first_warn_altitude=y_at(warn.t) if warn is not None else NAN,
+        first_warn_reason=warn.reason if warn is not None else "",
+        first_error_t=err.t if err is not None else NAN,
+        first_error_altitude=y_at(err.t) if err is not None else NAN,
+        first_error_reason=err.reason if err is not None else "",
+        alpha_at_first_error=(
+            float(abs(traj.sample(np.array([err.t])).alpha[0])) if err is not None else NAN
+        ),
+        warn_ticks=sum(1 for a in out if a.level == Level.WARN),
+        error_ticks=sum(1 for a in out if a.level == Level.ERROR),
+        error_ticks_after_warmup=err_after,
+        verdicts=dict(verdicts),
+        summary=fs,
+        assessments=tuple(out) if keep_assessments else (),
+    )
+
+
+# -- the table ---------------------------------------------------------------------------------
+def _km(y: float) -> str:
+    return "-" if not math.isfinite(y) else f"{y / 1000.0:.2f}"
+
+
+def _s(t: float) -> str:
+    return "-" if not math.isfinite(t) else f"{t:.1f}"
+
+
+def _pct(d: float, ref: float) -> str:
+    if not (math.isfinite(d) and math.isfinite(ref) and ref != 0.0):
+        return "-"
+    return f"{d / 1000.0:+.2f} ({100.0 * d / ref:+.1f}%)"
+
+
+_COLUMNS = (
+    ("scenario", "", lambda r: r.name),
+    ("seed", "", lambda r: str(r.seed)),
+    ("truth", "", lambda r: r.truth_event),
+    ("t_truth", "s", lambda r: _s(r.truth_t)),
+    ("y_truth", "km", lambda r: _km(r.truth_altitude)),
+    ("fc@WARN", "km", lambda r: _km(r.forecast_at_first_warn)),
+    ("err@WARN", "km", lambda r: _pct(r.forecast_error_at_first_warn, r.truth_altitude)),
+    ("fc@truth", "km", lambda r: _km(r.forecast_at_truth)),
+    ("err@truth", "km", lambda r: _pct(r.forecast_error_at_truth, r.truth_altitude)),
+    (
+        "fc approach",
+        "km",
+        lambda r: _range(r.forecast_approach_min, r.forecast_approach_max),
+    ),
+    (
+        "fc flight",
+        "km",
+        lambda r: _range(r.forecast_flight_min, r.forecast_flight_max),
+    ),
+    ("1st WARN", "s (km)", lambda r: _event(r.first_warn_t, r.first_warn_altitude)),
+    ("lead", "s", lambda r: _s(r.warn_lead_s) if r.truth_event != "diverges" else "-"),
+    ("1st ERROR", "s (km)", lambda r: _event(r.first_error_t, r.first_error_altitude)),
+    (
+        "ERROR reason",
+        "",
+        lambda r: r.first_error_reason or "-",
+    ),
+    (
+        "ERR+",
+        "ticks",
+        lambda r: str(r.error_ticks_after_warmup) if r.error_ticks_after_warmup >= 0 else "-",
+    ),
+    ("WARN/ERROR", "ticks", lambda r: f"{r.warn_ticks}/{r.error_ticks} of {r.ticks}"),
+)
+
+
+def _range(lo: float, hi: float) -> str:
+    return "-" if not math.isfinite(lo) else f"{_km(lo)}-{_km(hi)}"
+
+
+def _event(t: float, y: float) -> str:
+    return "-" if not math.isfinite(t) else f"{t:.1f} ({_km(y)})"
+
+
+def format_table(results: Sequence[ValidationResult]) -> str:
+    """A plain-text table of ``results`` (one row each; see :data:`_COLUMNS`)."""
+    head = [c[0] for c in _COLUMNS]
+    units = [c[1] for c in _COLUMNS]
+    rows = [[c[2](r) for c in _COLUMNS] for r in results]
+    width = [max(len(x) for x in col) for col in zip(head, units, *rows, strict=True)]
+
+    def line(cells: Sequence[str]) -> str:
+        return "  ".join(c.ljust(w) for c, w in zip(cells, width, strict=True)).rstrip()
+
+    return "\n".join([line(head), line(units), *(line(r) for r in rows)])
+
+
+_NOTES = """\
+truth: diverges (no oscillation, |alpha| grows from the start); envelope_turn (the envelope of
+  |alpha| turns from shrinking to growing); stops_oscillating (last zero crossing of alpha);
+  none (damped). t_truth, y_truth: when and at which true altitude.
+fc@WARN: the monitor's critical-altitude forecast at its first WARN; err: minus y_truth.
+fc@truth: the forecast at the last tick at or before t_truth (made with the path angle of then).
+fc approach / flight: the forecast's range from the first assessed tick to t_truth / all flight.
+lead: t_truth - first WARN. ERR+: ticks from the first assessed tick (after warm-up) to the
+  first ERROR (0: the first verdict is ERROR)."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m pitchstab_ros.sim.validate [SCENARIO ...] [--seeds N ...]``: the table."""
+    p = argparse.ArgumentParser(
+        prog="python -m pitchstab_ros.sim.validate",
+        description="Fly each scenario, run the monitor on its noisy sensors, score it against "
+        "the true alpha of the nonlinear simulation.",
+    )
+    p.add_argument("scenarios", nargs="*", help="scenario names or files (default: all shipped)")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        help="sensor-noise seeds (default: each scenario's own, as in its bag)",
+    )
+    args = p.parse_args(argv)
+    names = args.scenarios or scenario_names()
+    seeds: list[int | None] = list(args.seeds) if args.seeds else [None]
+    results = []
+    for n in names:
+        for s in seeds:
+            try:
+                results.append(validate_scenario(n, seed=s))
+            except (ValueError, OSError) as exc:
+                print(f"validate: {n}: {exc}", file=sys.stderr)
+                return 2
+    print(format_table(results))
+    print()
+    print(_NOTES)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
