@@ -540,6 +540,7 @@ def main() -> None:
     ap.add_argument("--out", default="")
     ap.add_argument("--quick", action="store_true", help="shorter runs (about 1 minute)")
     ap.add_argument("--only", choices=("throughput", "latency"), default=None)
+    ap.add_argument("--runs", type=int, default=0, help="throughput runs per subscriber")
     args = ap.parse_args()
     if args.role != "main":
         {
@@ -554,7 +555,7 @@ def main() -> None:
     env = _env()
     os.environ.update(env)
     tmp = Path(tempfile.mkdtemp(prefix="pitchstab_bench_node_"))
-    runs = 1 if args.quick else 2
+    runs = args.runs or (1 if args.quick else 3)
     blast_s = 4.0 if args.quick else 6.0
     lat_s = 20.0 if args.quick else 60.0
     print(f"bench_node: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {os.cpu_count()} CPUs, logs {tmp}")

@@ -223,7 +223,7 @@ def y0_branch_initial_state(
     altitude0: float,
     V0: float,
     amplitude: float,
-    basis: str = "allen",
+    basis: str = "exact",
 ) -> tuple[float, float]:
     """α0 (rad) and α̇0 (rad/s) that put a coasting ascent on the Y0 branch of Eq 15 (C1 = 0).
 
@@ -237,8 +237,8 @@ def y0_branch_initial_state(
     - ``"allen"``: Allen's E·Y0(z) evaluated at ``altitude0``. It solves Eq 10 only when
       k3 = k1² (EQUATIONS §4): for the shipped finned missile (k3 − k1² = −61) it starts the
       flight with a J0 admixture that puts the last zero of α 1.55 km *above* Eq 17 even in the
-      linear, gravity-free limit (the shipped scenario's values come from this basis);
-    - ``"exact"``: the solution of Eq 10 itself that tends to E·Y0(z) high up (where the
+      linear, gravity-free limit;
+    - ``"exact"`` (default, the shipped scenario's values come from it): the solution of Eq 10 itself that tends to E·Y0(z) high up (where the
       k3 − k1² term is negligible, z = 0.05), integrated down to ``altitude0`` (DOP853,
       rtol 1e-12). Its last zero is Eq 17's altitude to a few metres (linear, g = 0).
 

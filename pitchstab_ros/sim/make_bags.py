@@ -61,6 +61,15 @@ def _s(x: float) -> str:
 def _verdict(sc: Scenario, f: FlightSummary) -> str:
     """What the monitor should say, from the physics (the numbers are from this flight)."""
     if f.name == "reentry_probe":
+        later = ""
+        if math.isfinite(f.sonin_positive_again_t):
+            later = (
+                f" Near {_km(f.sonin_positive_again_altitude)} "
+                f"(t = {_s(f.sonin_positive_again_t)}) the probe approaches its terminal speed, "
+                "the path steepens towards vertical, the coasting theory stops applying and "
+                "c' + 2bc turns positive again (the true envelope shrinks again): the monitor may "
+                "step back down from ERROR there."
+            )
         return (
             "OK while the envelope shrinks and the critical altitude is far. WARN (critical "
             f"altitude ahead) from about t = {_s(f.warn_t)} ({_km(f.warn_altitude)}), when the "
@@ -72,11 +81,7 @@ def _verdict(sc: Scenario, f: FlightSummary) -> str:
             f"(t = {_s(f.sonin_negative_t)}). Truth: the envelope turns at "
             f"{_km(f.envelope_turn_altitude)} (t = {_s(f.envelope_turn_t)}) and grows by "
             f"{100.0 * (f.envelope_turn_growth - 1.0):.0f} % below it; so the WARN leads the "
-            f"true growth by about {f.envelope_turn_t - f.warn_t:.0f} s. Near "
-            f"{_km(f.sonin_positive_again_altitude)} (t = {_s(f.sonin_positive_again_t)}) the "
-            "probe approaches its terminal speed, the path steepens towards vertical, the "
-            "coasting theory stops applying and c' + 2bc turns positive again (the true "
-            "envelope shrinks again): the monitor may step back down from ERROR there."
+            f"true growth by about {f.envelope_turn_t - f.warn_t:.0f} s.{later}"
         )
     if f.name == "coasting_ascent":
         return (

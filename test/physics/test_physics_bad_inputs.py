@@ -108,6 +108,11 @@ TABLE = {
             (4, "alpha_E", "fin"),
         ],
     ),
+    "coasting_wkb_envelope": (
+        P.coasting_wkb_envelope,
+        [np.array([2.0, 2.5, 3.0]), 6.2, 1.3e5, -119.0],
+        [(0, "Y", "fin"), (1, "k1", "fin"), (2, "k2", "fin"), (3, "k3", "fin")],
+    ),
     "constant_acceleration_parameters": (
         P.constant_acceleration_parameters,
         [V, 300.0, 1.0, 50.0],
@@ -127,6 +132,11 @@ TABLE = {
         P.coulomb_solution,
         [1.5, 2.0, 100.0, 0.3],
         [(0, "u", "pos"), (1, "b0", "fin"), (2, "c0", "fin"), (3, "eta0", "fin")],
+    ),
+    "coulomb_amplitude_wkb": (
+        P.coulomb_amplitude_wkb,
+        [0.3, np.array([3.0, 5.0, 8.0])],
+        [(0, "eta", "fin"), (1, "rho", "pos")],
     ),
     "coulomb_fg": (P.coulomb_fg, [0.3, 5.0], [(0, "eta", "fin"), (1, "rho", "pos")]),
     "eq28_solution": (

@@ -19,6 +19,7 @@ import math
 import numpy as np
 import pytest
 from physics_helpers import bounded_start, eq10_rhs, integrate, local_maxima
+from scipy import special
 
 from pitchstab_ros import physics
 from pitchstab_ros.physics import kernels as K  # noqa: N812
@@ -169,6 +170,18 @@ def test_coasting_constants_and_critical_altitudes_equal_physics_and_the_paper()
                 if w is not None:
                     assert type(gk) is float
                     assert gk == pytest.approx(w, rel=RTOL, abs=1e-9)
+            # independent: Eq 17 with j from scipy, the largest root of P(X) (§5) by numpy
+            if k1 + k2 > 0.0:
+                j = special.y0_zeros(1)[0][0].real
+                y17 = math.log((2.0 / j) ** 2 * (k1 + k2)) / beta
+                assert K.critical_altitude_ascent(k1, k2, beta) == pytest.approx(y17, rel=1e-13)
+            if k1 > 0.0 and k2 > 0.0:
+                X = max(r.real for r in np.roots([-k2, 4 * k1 * k2 - 2 * k3, 4 * k1 * k3]))
+                y = K.critical_altitude_descent(k1, k2, k3, beta)
+                assert math.exp(y * beta) == pytest.approx(X, rel=1e-9)
+                assert K.critical_altitude_descent(k1, k2, k3, beta, "allen") == pytest.approx(
+                    math.log(4 * k1) / beta, rel=1e-14
+                )
         # the array path of the kernels: NaN exactly where the float path says None
         k1a, k2a, k3a = (np.array(c) for c in zip(*ks, strict=True))
         ba = np.array(betas)
@@ -240,7 +253,9 @@ def test_eq30_envelope_tracks_integrated_constant_speed_peaks():
     b1, c1 = K.constant_velocity_coefficients(K.vehicle_constants(v), 400.0, 1.0)
     assert 0.0 < b1 < math.sqrt(c1)
     t = np.linspace(0.0, 6.0 / b1, 40001)
-    sol = integrate(lambda _t, s: [s[1], -b1 * s[1] - c1 * s[0]], (0.0, t[-1]), [1.0, 0.0], t_eval=t)
+    sol = integrate(
+        lambda _t, s: [s[1], -b1 * s[1] - c1 * s[0]], (0.0, t[-1]), [1.0, 0.0], t_eval=t
+    )
     tp, peaks = local_maxima(t, np.abs(sol.y[0]))
     assert peaks.size > 10 and peaks[-1] < 0.1 * peaks[0]  # it really decays
     ratio = peaks / np.exp(K.log_envelope_constant_velocity(tp, b1))
@@ -272,7 +287,9 @@ def test_indicators_and_wkb_equal_physics():
     td = np.sort(rng.uniform(0.0, 10.0, 200))[::-1]
     bdd, cdd = 0.3 + 0.05 * np.sin(td), 40.0 + 3.0 * td
     simple = (cdd[0] / cdd) ** 0.25  # §7 as printed, with the trapezoid of −½∫b written here
-    simple *= np.exp(-0.5 * np.concatenate([[0.0], np.cumsum(0.5 * (bdd[1:] + bdd[:-1]) * np.diff(td))]))
+    simple *= np.exp(
+        -0.5 * np.concatenate([[0.0], np.cumsum(0.5 * (bdd[1:] + bdd[:-1]) * np.diff(td))])
+    )
     _close(np.exp(K.wkb_log_envelope(td, bdd, cdd)), simple)
 
 
@@ -281,7 +298,7 @@ def test_sonin_indicator_is_the_rate_of_the_sonin_energy():
     f' here by central differences of an integrated solution."""
 
     def b(t):
-        return 0.3 + 0.2 * np.sin(t)
+        return 0.1 + 0.3 * np.sin(t)  # changes sign: the envelope grows at times
 
     def c(t):
         return 20.0 + 5.0 * np.cos(0.7 * t)
@@ -289,7 +306,9 @@ def test_sonin_indicator_is_the_rate_of_the_sonin_energy():
     def c_dot(t):
         return -3.5 * np.sin(0.7 * t)
 
-    sol = integrate(lambda t, s: [s[1], -b(t) * s[1] - c(t) * s[0]], (0.0, 12.0), [1.0, 0.0], dense=True)
+    sol = integrate(
+        lambda t, s: [s[1], -b(t) * s[1] - c(t) * s[0]], (0.0, 12.0), [1.0, 0.0], dense=True
+    )
     t = np.linspace(0.5, 11.5, 300)
     h = 1e-4
 

@@ -13,13 +13,9 @@ from __future__ import annotations
 
 import functools
 import math
-from pathlib import Path
 
 import pytest
-import yaml
 
-from pitchstab_ros import paths
-from pitchstab_ros.sim.analysis import y0_branch_initial_state
 from pitchstab_ros.sim.scenario import load_scenario, scenario_names
 from pitchstab_ros.sim.validate import ValidationResult, main, validate_scenario
 
@@ -44,18 +40,13 @@ DESCENT_FORECAST_AT_WARN_REL = 0.06
 # (the envelope is flat to 0.1 % over ±2 half cycles, ±0.4 s at 0.8 km/s) and the filters.
 # Measured over seeds 0-19: +0.10 to +0.26 km (seed 7: +0.17 km).
 DESCENT_FORECAST_AT_TURN_M = 750.0
-# The shipped coasting ascent: its last zero lies 1.4 km above Eq 17 (measured over seeds 0-19:
-# forecast -1.2 to -1.6 km at the first WARN, -2.6 to -3.7 %). Not gravity (+0.25 km) and not
-# the monitor: the scenario's α0, α̇0 come from Allen's basis at 15 km, which solves Eq 10
-# only when k3 = k1² (k3 - k1² = -61 here), so the flight starts with a J0 admixture that moves
-# the last zero up by 1.55 km even in the linear, gravity-free limit. Hence the §11 band here,
-# and the tight check below on the exact Y0 branch. Eq 17 with (2/j)^2 replaced by 1 (-11.3
-# km), j of J0 (-13.9 km) or the descent root (-15 km) fail it.
-ASCENT_FORECAST_REL = 0.06
-# The same flight started on the exact Y0 branch (Eq 10 integrated down from z = 0.05): its last
-# zero is Eq 17's altitude to 4 m in the linear gravity-free limit; gravity (+0.25 km), the
-# nonlinear terms at |α| ~ 0.1 rad (-0.37 km) and the monitor's noise remain. Measured over
-# seeds 0-7: -0.08 to +0.38 km at the first WARN, +0.20 to +0.37 km at the last zero.
+# The shipped coasting ascent starts on the exact Y0 branch (Eq 10 integrated down from
+# z = 0.05, sim.analysis.y0_branch_initial_state): its last zero is Eq 17's altitude to 4 m in the
+# linear gravity-free limit; gravity (+0.25 km), the nonlinear terms at |α| ~ 0.1 rad
+# (-0.37 km) and the monitor's noise remain. Measured over seeds 0-7: -0.08 to +0.38 km at the
+# first WARN, +0.20 to +0.37 km at the last zero. Starting on Allen's E*Y0 instead (not a
+# solution of Eq 10 when k3 != k1^2) puts the last zero 1.55 km high and fails it; so do Eq 17
+# with (2/j)^2 replaced by 1 (-12.7 km), the first zero of J0 for j, or the descent root X*.
 ASCENT_EXACT_BRANCH_M = 750.0
 # WARN lead before the true event. The probe warns when the forecast altitude is less than
 # warn_time_s = 30 s ahead; the forecast is close to the truth, so the lead is about 30 s
@@ -96,21 +87,6 @@ def _seeds(name: str) -> list[int]:
 
 def _stale_ticks(r: ValidationResult) -> int:
     return sum(n for k, n in r.verdicts.items() if k.startswith("STALE"))
-
-
-@pytest.fixture(scope="module")
-def exact_branch(tmp_path_factory: pytest.TempPathFactory) -> ValidationResult:
-    """The shipped coasting ascent, started on the exact Y0 branch instead of Allen's."""
-    sc = load_scenario(ASCENT)
-    atm, ini = sc.model.atmosphere, sc.initial
-    a0, ad0 = y0_branch_initial_state(
-        sc.vehicle, atm.rho0, atm.beta, ini.gamma0, ini.altitude0, ini.V0, 0.1, basis="exact"
-    )
-    data = yaml.safe_load(paths.scenario_file(ASCENT).read_text())
-    data["initial"].update({"alpha0": a0, "alpha_dot0": ad0})
-    path: Path = tmp_path_factory.mktemp("validation") / f"{ASCENT}_exact_branch.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return validate_scenario(path)
 
 
 def test_every_shipped_scenario_has_a_validation():
@@ -157,16 +133,6 @@ def test_descent_forecast_when_reaching_the_turn(seed):
 @pytest.mark.parametrize("seed", _seeds(ASCENT))
 def test_ascent_forecast_is_where_alpha_stops_oscillating(seed):
     r = _validated(ASCENT, seed)
-    for label, fc in (("first WARN", r.forecast_at_first_warn), ("last zero", r.forecast_at_truth)):
-        err = fc - r.truth_altitude
-        assert abs(err) <= ASCENT_FORECAST_REL * r.truth_altitude, (
-            f"forecast {fc:.0f} m at the {label}, true last zero {r.truth_altitude:.0f} m: "
-            f"{err:+.0f} m"
-        )
-
-
-def test_ascent_forecast_on_the_exact_y0_branch(exact_branch):
-    r = exact_branch
     assert r.truth_event == "stops_oscillating"
     for label, fc in (("first WARN", r.forecast_at_first_warn), ("last zero", r.forecast_at_truth)):
         err = fc - r.truth_altitude
