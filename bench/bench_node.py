@@ -3,12 +3,13 @@
 Prints figures; never collected by pytest. Each part runs real processes:
 
 1. Throughput. A publisher process sends std_msgs/Float64 on the 4 inputs of the default
-   configuration (velocity, altitude, density, thrust), round robin, (a) as fast as it can and
-   (b) at 4 x 1 kHz. The subscriber is, alternately, a bare rclpy process (4 subscriptions with the
-   node's input QoS, EventsExecutor spun the same way, a callback that only counts) and the
-   monitor node (shipped config + finned missile). Both report their received counts on
-   /diagnostics once a second; the sustained rate is the count increase over the publisher's
-   window. The ratio node / bare is the figure (target >= 0.8).
+   configuration (velocity, altitude, density, thrust), round robin, (a) at offered rates in
+   steps of 4 x 1 kHz up to 4 x 5 kHz, and (b) as fast as it can. The subscriber is, in turn, a
+   bare rclpy process (4 subscriptions with the node's input QoS, EventsExecutor spun the same
+   way, a callback that only counts) and the monitor node (shipped config + finned missile). Both
+   report their received counts on /diagnostics once a second; the delivered rate is the count
+   increase over the publisher's window. Sustained throughput = the highest offered rate taken
+   in full (>= 98 %); the ratio node / bare is the figure (target >= 0.8).
 2. Warning latency. The node runs the 4 stamped inputs of a pressure/temperature configuration
    (TwistStamped velocity, PointStamped altitude, FluidPressure, Temperature; thrust not used) at
    4 x 1 kHz, paced on absolute deadlines, in a flight whose speed alternates hold, decelerate,
@@ -562,18 +563,36 @@ def main() -> None:
     tap = DiagnosticsTap()
 
     print("\n== input throughput, 4 x Float64, best effort keep last 10, EventsExecutor ==")
-    for rate, label in (
-        ()
-        if args.only == "latency"
-        else ((0.0, "as fast as the publisher can"), (1000.0, "4 x 1 kHz offered"))
-    ):
-        res, offered = throughput(env, tmp, tap, blast_s, rate, runs)
+    if args.only != "latency":
+        # (a) Offered rates in steps: the sustained throughput is the highest total rate a
+        # subscriber still takes in full (>= 98 %). (b) Saturation: the publisher as fast as it
+        # can; on 2 cores the subscriber's DDS receive thread then shares a core with its
+        # executor, so this figure says more about the machine than about the callback.
+        steps = (1000.0, 2000.0, 3000.0, 4000.0, 5000.0) if not args.quick else (1000.0, 3000.0)
+        sustained = {"bare": 0.0, "node": 0.0}
+        for rate in steps:
+            res, offered = throughput(env, tmp, tap, blast_s, rate, 1)
+            off = float(np.median(offered))
+            bare, node = res["bare"][0], res["node"][0]
+            for k, v in (("bare", bare), ("node", node)):
+                if v >= 0.98 * off:
+                    sustained[k] = max(sustained[k], off)
+            print(
+                f"  4 x {rate:5.0f} Hz offered {off:8.0f} msg/s | bare subscriber {bare:8.0f} "
+                f"| monitor node {node:8.0f} | node/bare {node / bare:5.2f}"
+            )
+        print(
+            f"  sustained (highest offered rate taken >= 98 %): bare {sustained['bare']:.0f} "
+            f"msg/s, node {sustained['node']:.0f} msg/s, "
+            f"node/bare {sustained['node'] / max(sustained['bare'], 1.0):.2f}"
+        )
+        res, offered = throughput(env, tmp, tap, blast_s, 0.0, runs)
         bare = float(np.nanmedian(res["bare"]))
         node = float(np.nanmedian(res["node"]))
         print(
-            f"  {label}: offered {np.median(offered):9.0f} msg/s | bare subscriber "
-            f"{bare:9.0f} msg/s | monitor node {node:9.0f} msg/s | ratio {node / bare:5.2f}"
-            f"  (runs: bare {[round(x) for x in res['bare']]}, "
+            f"  saturation (publisher flat out, {np.median(offered):.0f} msg/s offered): bare "
+            f"{bare:.0f} msg/s, node {node:.0f} msg/s, node/bare {node / bare:.2f} "
+            f"(runs: bare {[round(x) for x in res['bare']]}, "
             f"node {[round(x) for x in res['node']]})"
         )
 

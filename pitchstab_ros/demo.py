@@ -34,7 +34,7 @@ import numpy as np
 import yaml
 
 from pitchstab_ros import paths
-from pitchstab_ros.monitor.truth import envelope_peaks, last_zero_crossing
+from pitchstab_ros.monitor.truth import classify_truth, envelope_peaks
 from pitchstab_ros.monitor.types import Level
 
 DEFAULT_SCENARIO = "reentry_probe"
@@ -369,7 +369,7 @@ def read_bag_truth(bag: Path) -> FlightRecord | None:
 # What the truth did, and how the summary and the plot name it.
 ONSET_KINDS: dict[str, tuple[str, str, str]] = {
     # kind: (the moment in lead-time lines, "at" phrase, plot label)
-    "growth": ("the onset", "at the onset", "true envelope growth onset"),
+    "envelope_turn": ("the onset", "at the onset", "true envelope growth onset"),
     "stops_oscillating": (
         "α stops oscillating",
         "when α stops oscillating",
@@ -406,55 +406,19 @@ class Onset:
         return ONSET_KINDS[self.kind][2]
 
 
-def first_growth_onset(t: np.ndarray, alpha: np.ndarray, run: int = 3) -> float | None:
-    """Time (s) where the envelope of ``alpha`` first turns to sustained growth, or None.
-
-    The envelope minimum (a peak of :func:`envelope_peaks`) followed by ``run`` consecutive
-    increasing peaks. Unlike ``truth.envelope_growth_onset`` (the *last* turn to growth that lasts
-    to the end of the record) the growth need not last: a re-entry probe's envelope grows below
-    the critical altitude and shrinks again lower down, where gravity bends the path.
-    """
-    tp, ap = envelope_peaks(t, alpha)
-    if ap.size < run + 1:
-        return None
-    grows = np.diff(ap) > 0
-    for i in range(grows.size - run + 1):
-        if grows[i : i + run].all():
-            return float(tp[i])
-    return None
-
-
 def true_onset(record: FlightRecord) -> Onset:
-    """What the envelope of ``truth/alpha`` did, in this order of precedence:
+    """What ``truth/alpha`` did, with the altitude there.
 
-    - ``diverges``: no oscillation (fewer than two zero crossings) and |α| ends more than twice
-      its start: the growth starts with the record;
-    - ``growth``: the first sustained turn of the envelope to growth (:func:`first_growth_onset`);
-    - ``stops_oscillating``: α's last zero crossing (:func:`last_zero_crossing`) is followed by
-      more than 1.5 times the last half cycle without one (a coasting ascent above its critical
-      altitude, Eq 17);
-    - ``none``: damped throughout.
+    :func:`pitchstab_ros.monitor.truth.classify_truth`: diverges, envelope_turn (the true
+    envelope growth onset), stops_oscillating, or none.
     """
     t = np.asarray(record.alpha_t, dtype=float)
     a = np.asarray(record.alpha, dtype=float)
-    ok = np.isfinite(t) & np.isfinite(a)
-    t, a = t[ok], a[ok]
-    n = int(t.size)
-    if n < 3:
+    n = int(np.count_nonzero(np.isfinite(t) & np.isfinite(a)))
+    kind, t_event = classify_truth(t, a)
+    if t_event is None:
         return Onset(None, math.nan, n)
-    crossings = np.flatnonzero(np.signbit(a[1:]) != np.signbit(a[:-1]))
-    if crossings.size < 2:
-        if abs(a[-1]) > 2.0 * max(abs(a[0]), 1e-12):
-            return Onset(float(t[0]), record.altitude_at(float(t[0])), n, "diverges")
-        return Onset(None, math.nan, n)
-    onset = first_growth_onset(t, a)
-    if onset is not None:
-        return Onset(onset, record.altitude_at(onset), n, "growth")
-    last = last_zero_crossing(t, a)
-    last_half_cycle = float(np.diff(t[crossings])[-1])  # half cycles lengthen in a climb
-    if last is not None and t[-1] - last > 1.5 * last_half_cycle:
-        return Onset(last, record.altitude_at(last), n, "stops_oscillating")
-    return Onset(None, math.nan, n)
+    return Onset(t_event, record.altitude_at(t_event), n, kind)
 
 
 def summary_lines(
@@ -499,7 +463,7 @@ def summary_lines(
             )
     if onset.samples == 0:
         out.append("  true α: no truth/alpha received")
-    elif onset.kind == "growth":
+    elif onset.kind == "envelope_turn":
         out.append(
             f"  true α envelope starts to grow at t={onset.t:.2f} s, alt "
             f"{fmt_altitude(onset.altitude)}"

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from pitchstab_ros.monitor.truth import envelope_peaks, last_zero_crossing
+from pitchstab_ros.monitor.truth import cycle_envelope, envelope_turn_index, last_zero_crossing
 from pitchstab_ros.physics.coasting import allen_basis, coasting_constants
 from pitchstab_ros.physics.coefficients import b_coefficient, c_coefficient
 from pitchstab_ros.physics.critical import critical_altitude_ascent, critical_altitude_descent
@@ -76,16 +76,6 @@ class FlightSummary:
 
 def _num(x: object) -> float:
     return NAN if x is None else float(x)  # type: ignore[arg-type]
-
-
-def envelope_turn(tp: np.ndarray, ap: np.ndarray, run: int = 3) -> int | None:
-    """Index of the first envelope peak that is the smallest so far and is followed by ``run``
-    strictly increasing peaks (the envelope's first turn from shrinking to growing), or None.
-    """
-    for i in range(ap.size - run):
-        if ap[i] <= np.min(ap[: i + 1]) and np.all(np.diff(ap[i : i + run + 1]) > 0.0):
-            return i
-    return None
 
 
 def _first_sustained(t: np.ndarray, mask: np.ndarray, hold: float) -> float:
@@ -147,10 +137,8 @@ def summarize(
     # Truth: envelope turn, last zero crossing. The amplitude of each cycle is the mean of two
     # successive half-cycle peaks, so a slow offset of α (the path bending under gravity)
     # does not make the peak sequence zig-zag.
-    tp, ap = envelope_peaks(t, s.alpha)
-    if ap.size >= 2:
-        tp, ap = 0.5 * (tp[1:] + tp[:-1]), 0.5 * (ap[1:] + ap[:-1])
-    i = envelope_turn(tp, ap) if ap.size else None
+    tp, ap = cycle_envelope(t, s.alpha)
+    i = envelope_turn_index(ap)
     turn_t = turn_y = growth = NAN
     if i is not None:
         turn_t = float(tp[i])
@@ -238,7 +226,8 @@ def y0_branch_initial_state(
       k3 = k1² (EQUATIONS §4): for the shipped finned missile (k3 − k1² = −61) it starts the
       flight with a J0 admixture that puts the last zero of α 1.55 km *above* Eq 17 even in the
       linear, gravity-free limit;
-    - ``"exact"`` (default, the shipped scenario's values come from it): the solution of Eq 10 itself that tends to E·Y0(z) high up (where the
+    - ``"exact"`` (default, the shipped scenario's values come from it): the solution of Eq 10
+      itself that tends to E·Y0(z) high up (where the
       k3 − k1² term is negligible, z = 0.05), integrated down to ``altitude0`` (DOP853,
       rtol 1e-12). Its last zero is Eq 17's altitude to a few metres (linear, g = 0).
 

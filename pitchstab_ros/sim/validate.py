@@ -18,7 +18,7 @@ What the true α did (``truth_event``), in this order of precedence:
     altitude). The envelope is the mean of two successive half-cycle peaks of |α| (so the slow
     trim offset that gravity gives α does not make it zig-zag), and the turn is the first
     envelope value that is the smallest so far and is followed by three growing cycles
-    (:func:`pitchstab_ros.sim.analysis.envelope_turn`): the end of the long shrinking phase.
+    (:func:`pitchstab_ros.monitor.truth.envelope_turn`): the end of the long shrinking phase.
     A later shrink and regrowth (near terminal speed the path steepens, the coasting theory no
     longer holds and ċ + 2bc may turn positive again) does not move it. The "last turn that lasts
     to the end" (:func:`pitchstab_ros.monitor.truth.envelope_growth_onset`) is not used: on raw
@@ -58,7 +58,7 @@ from pitchstab_ros.monitor import (
     config_from_parameters,
     load_params_files,
 )
-from pitchstab_ros.monitor.truth import last_zero_crossing
+from pitchstab_ros.monitor.truth import TRUTH_EVENTS, classify_truth
 
 from .analysis import FlightSummary, summarize
 from .scenario import Scenario, load_scenario, scenario_names
@@ -76,11 +76,9 @@ __all__ = [
 
 NAN = math.nan
 TRUTH_RATE_HZ = 200.0  # the true α is scored at this rate (above 20 samples per pitch cycle)
-TRUTH_EVENTS = ("diverges", "envelope_turn", "stops_oscillating", "none")
 # "Stops oscillating": after its last zero, α drifts for longer than this many times the last half
 # cycle. 1: the pitch period lengthens as a coasting vehicle climbs (√c falls with the density),
 # so the next half cycle, had there been one, would take at least as long as the last.
-_QUIET_HALF_CYCLES = 1.0
 
 
 @dataclass(frozen=True)
@@ -180,31 +178,6 @@ def monitor_config_for(scenario: Scenario) -> MonitorConfig:
     return config_from_parameters(values)
 
 
-def _truth_event(t: np.ndarray, alpha: np.ndarray, fs: FlightSummary) -> tuple[str, float]:
-    crossings = np.flatnonzero(np.signbit(alpha[1:]) != np.signbit(alpha[:-1]))
-    if crossings.size < 2:
-        if abs(alpha[-1]) > 2.0 * max(abs(alpha[0]), 1e-12):
-            return "diverges", float(t[0])
-        return "none", NAN
-    if math.isfinite(fs.envelope_turn_t):
-        return "envelope_turn", fs.envelope_turn_t
-    last = last_zero_crossing(t, alpha)
-    if last is None:
-        return "none", NAN
-    # Drifting, not oscillating: |α| grows from the last zero to the end of the record, and the
-    # record goes on for longer than the last half cycle took (a damped oscillation would have
-    # peaked and come back through zero by then).
-    last_half_cycle = float(t[crossings[-1]] - t[crossings[-2]])
-    tail = np.abs(alpha[crossings[-1] + 1 :])
-    if (
-        t[-1] - last > _QUIET_HALF_CYCLES * last_half_cycle
-        and tail.size >= 3
-        and int(np.argmax(tail)) >= tail.size - 2
-    ):
-        return "stops_oscillating", float(last)
-    return "none", NAN
-
-
 def _first(out: Sequence[Assessment], level: Level) -> Assessment | None:
     return next((a for a in out if a.level == level), None)
 
@@ -245,7 +218,8 @@ def validate_scenario(
     fs = summarize(sc, traj, rate_hz=TRUTH_RATE_HZ, warn_time_s=monitor.config.warn_time_s)
     t = np.arange(0.0, traj.t_end, 1.0 / TRUTH_RATE_HZ)
     alpha = traj.sample(t).alpha
-    event, t_event = _truth_event(t, alpha, fs)
+    event, t_ev = classify_truth(t, alpha)
+    t_event = NAN if t_ev is None else t_ev
 
     def y_at(tt: float) -> float:
         return float(traj.altitude(min(tt, traj.t_end))) if math.isfinite(tt) else NAN

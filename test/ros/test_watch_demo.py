@@ -92,7 +92,7 @@ def test_true_onset_finds_what_the_truth_did():
     # Envelope shrinking to a minimum at t = 25 s, then growing: the onset is the minimum.
     env = np.exp(0.02 * (t - 25.0) ** 2 / 10.0)
     on = true_onset(_record(t, env * np.sin(omega * t + 0.3)))
-    assert on.kind == "growth"
+    assert on.kind == "envelope_turn"
     assert on.t == pytest.approx(25.0, abs=0.6)  # within about one half cycle
     assert on.altitude == pytest.approx(50000.0 - 500.0 * on.t, abs=1.0)
     # Damped throughout: nothing.
