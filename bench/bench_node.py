@@ -4,12 +4,12 @@ Prints figures; never collected by pytest. Each part runs real processes:
 
 1. Throughput. A publisher process sends std_msgs/Float64 on the 4 inputs of the default
    configuration (velocity, altitude, density, thrust), round robin, (a) at offered rates in
-   steps of 4 x 1 kHz up to 4 x 5 kHz, and (b) as fast as it can. The subscriber is, in turn, a
+   steps from 4 x 1 kHz to 4 x 10 kHz, and (b) as fast as it can. The subscriber is, in turn, a
    bare rclpy process (4 subscriptions with the node's input QoS, EventsExecutor spun the same
    way, a callback that only counts) and the monitor node (shipped config + finned missile). Both
    report their received counts on /diagnostics once a second; the delivered rate is the count
-   increase over the publisher's window. Sustained throughput = the highest offered rate taken
-   in full (>= 98 %); the ratio node / bare is the figure (target >= 0.8).
+   increase over the publisher's window. The figure is the ratio node / bare of the delivered
+   rates at each offered rate (target >= 0.8); the machine's noise is seen in the spread.
 2. Warning latency. The node runs the 4 stamped inputs of a pressure/temperature configuration
    (TwistStamped velocity, PointStamped altitude, FluidPressure, Temperature; thrust not used) at
    4 x 1 kHz, paced on absolute deadlines, in a flight whose speed alternates hold, decelerate,
@@ -19,9 +19,14 @@ Prints figures; never collected by pytest. Each part runs real processes:
    time t_k). Tick k is completed by the round of the first stamp >= t_k, whose last message
    (velocity) the publisher timestamped just before publishing it; latency = warning arrival -
    that send time, on CLOCK_MONOTONIC (system wide). Reported: p50/p99/max over the level
-   changes (target p99 <= 2 ms), and over every warning published.
+   changes (target p99 <= 2 ms), and over every warning published. Baseline in the same run: a
+   bare rclpy relay on the same path (same inputs, QoS and executor; publishes a warning-sized
+   status and a header-only envelope on every tick, no monitor), which is the floor of the
+   machine for two DDS hops. The node's own processing times (callback entry -> warning
+   published; whole tick callback) come from its diagnostics status.
 
-Run:  .venv/bin/python bench/bench_node.py [--quick]
+Run:  .venv/bin/python bench/bench_node.py [--quick] [--only throughput|latency] [--runs N]
+      (full: about 5 minutes; --quick: about 1.5 minutes)
 """
 
 from __future__ import annotations
@@ -243,12 +248,10 @@ def role_flight(args) -> None:
     print(f"START {mono0}", flush=True)
     for i in range(n_rounds):
         due = mono0 + i * period_ns
-        while True:
+        now = time.monotonic_ns()
+        if due > now:
+            time.sleep((due - now) * 1e-9)  # no busy wait: the machine has 2 cores
             now = time.monotonic_ns()
-            if now >= due:
-                break
-            if due - now > 300_000:
-                time.sleep((due - now - 200_000) * 1e-9)
         lateness[i] = now - due
         st_ns = wall0 + i * period_ns
         sec, nsec = divmod(st_ns, 1_000_000_000)
@@ -351,9 +354,13 @@ def role_receiver(args) -> None:
         reason = next((kv.value for kv in msg.values if kv.key == "reason"), "")
         events.append(("w", now, msg.level[0], reason))
 
-    def on_envelope(msg):
+    def on_envelope(raw: bytes):
+        # Serialized (raw=True): read header.stamp from the CDR bytes (4-byte encapsulation,
+        # then int32 sec, uint32 nanosec, little endian) instead of deserializing 200 points.
         now = time.monotonic_ns()
-        events.append(("e", now, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec))
+        sec = int.from_bytes(raw[4:8], "little", signed=True)
+        nsec = int.from_bytes(raw[8:12], "little")
+        events.append(("e", now, sec * 1_000_000_000 + nsec))
 
     def on_diagnostics(arr):
         for st in arr.status:
@@ -364,7 +371,9 @@ def role_receiver(args) -> None:
 
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
     node.create_subscription(DiagnosticStatus, "/pitchstab_monitor/warning", on_warning, latched)
-    node.create_subscription(JointTrajectory, "/pitchstab_monitor/envelope", on_envelope, reliable)
+    node.create_subscription(
+        JointTrajectory, "/pitchstab_monitor/envelope", on_envelope, reliable, raw=True
+    )
     ex = EventsExecutor()
     ex.add_node(node)
     deadline = time.monotonic() + 30
@@ -556,35 +565,33 @@ def main() -> None:
     env = _env()
     os.environ.update(env)
     tmp = Path(tempfile.mkdtemp(prefix="pitchstab_bench_node_"))
-    runs = args.runs or (1 if args.quick else 3)
+    runs = args.runs or (1 if args.quick else 2)
     blast_s = 4.0 if args.quick else 6.0
-    lat_s = 20.0 if args.quick else 60.0
+    lat_s = 20.0 if args.quick else 40.0
     print(f"bench_node: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, {os.cpu_count()} CPUs, logs {tmp}")
     tap = DiagnosticsTap()
 
     print("\n== input throughput, 4 x Float64, best effort keep last 10, EventsExecutor ==")
     if args.only != "latency":
-        # (a) Offered rates in steps: the sustained throughput is the highest total rate a
-        # subscriber still takes in full (>= 98 %). (b) Saturation: the publisher as fast as it
-        # can; on 2 cores the subscriber's DDS receive thread then shares a core with its
-        # executor, so this figure says more about the machine than about the callback.
-        steps = (1000.0, 2000.0, 3000.0, 4000.0, 5000.0) if not args.quick else (1000.0, 3000.0)
-        sustained = {"bare": 0.0, "node": 0.0}
+        # (a) Offered rates in steps, delivered rate of each subscriber. (b) Saturation: the
+        # publisher as fast as it can; on 2 cores the subscriber's DDS receive thread then
+        # shares a core with its executor, so this figure says more about the machine than
+        # about the callback.
+        steps = (1000.0, 2500.0, 5000.0, 7500.0, 10000.0) if not args.quick else (1000.0, 5000.0)
+        ratios = []
         for rate in steps:
             res, offered = throughput(env, tmp, tap, blast_s, rate, 1)
             off = float(np.median(offered))
             bare, node = res["bare"][0], res["node"][0]
-            for k, v in (("bare", bare), ("node", node)):
-                if v >= 0.98 * off:
-                    sustained[k] = max(sustained[k], off)
+            ratios.append(node / bare)
             print(
                 f"  4 x {rate:5.0f} Hz offered {off:8.0f} msg/s | bare subscriber {bare:8.0f} "
-                f"| monitor node {node:8.0f} | node/bare {node / bare:5.2f}"
+                f"({bare / off:4.0%}) | monitor node {node:8.0f} ({node / off:4.0%}) "
+                f"| node/bare {node / bare:5.2f}"
             )
         print(
-            f"  sustained (highest offered rate taken >= 98 %): bare {sustained['bare']:.0f} "
-            f"msg/s, node {sustained['node']:.0f} msg/s, "
-            f"node/bare {sustained['node'] / max(sustained['bare'], 1.0):.2f}"
+            f"  node/bare over the offered rates: median {np.median(ratios):.2f}, "
+            f"min {np.min(ratios):.2f}"
         )
         res, offered = throughput(env, tmp, tap, blast_s, 0.0, runs)
         bare = float(np.nanmedian(res["bare"]))

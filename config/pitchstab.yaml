@@ -1,4 +1,5 @@
 # Node defaults of pitchstab_monitor: every parameter of pitchstab_ros.monitor.PARAMETERS.
+# Generated from that table: python -m pitchstab_ros.ros.params > config/pitchstab.yaml
 #
 #   pitchstab_monitor --ros-args --params-file config/pitchstab.yaml \
 #       --params-file config/vehicles/reentry_probe.yaml [-p use_sim_time:=true]
@@ -20,23 +21,23 @@
       # vehicle name (for reports and the status text)
       name: "finned_missile"
       # mass m, kg (> 0)
-      mass: 100.0
+      mass: 4000.0
       # pitch moment of inertia I about the c.g., kg m^2 (> 0)
-      pitch_inertia: 40.0
+      pitch_inertia: 65000.0
       # aerodynamic reference area S, m^2 (> 0)
-      reference_area: 0.0314
+      reference_area: 2.14
       # reference length L of the rate groups qL/V, m (> 0)
-      reference_length: 2.0
+      reference_length: 1.65
       # lift-curve slope C_L_alpha, 1/rad
-      CL_alpha: 10.0
+      CL_alpha: 3.0
       # drag coefficient C_D (>= 0)
       CD: 0.3
       # static pitch-moment derivative C_m_alpha, 1/rad (< 0 statically stable)
-      Cm_alpha: -4.0
+      Cm_alpha: -0.05
       # C_m_alphadot per rate group (see vehicle.rate_reference), 1/rad
-      Cm_alphadot: -2.0
+      Cm_alphadot: -5.0
       # pitch damping C_m_q per rate group (see vehicle.rate_reference), 1/rad
-      Cm_q: -6.0
+      Cm_q: -50.0
       # rate group of Cm_q and Cm_alphadot: 'L/V' (this package) or 'c/2V' (JSBSim, DATCOM; halved
       # on load, L = c)
       rate_reference: "L/V"
@@ -44,6 +45,9 @@
       # steady flight-path angle gamma0, rad, positive up: 'auto' (from climb rate = V sin gamma0)
       # or a fixed value in [-pi/2, pi/2]
       flight_path_angle: "auto"
+      # time constant of the low-pass on the estimated sin(gamma0) (auto only; 0 = none), s: a
+      # straight path has a constant gamma0, and the climb-rate noise would enter every k
+      gamma_filter_s: 1.0
     atmosphere:
       # where rho comes from: 'density' (input), 'pressure_temperature' (rho = p/(R T)), 'standard'
       # (standard atmosphere at the measured altitude)
@@ -52,7 +56,7 @@
       # degenerate) or a fixed value
       scale_height: "auto"
       # altitude window of the (rho0, beta) fit of the exponential atmosphere, m
-      fit_window_m: 3000.0
+      fit_window_m: 5000.0
     forecast:
       # forecast horizon of the |alpha| envelope, s (> 0)
       horizon_s: 10.0

@@ -85,7 +85,8 @@ class StatusFields:
 
 
 def format_value(v: float | int | str | bool) -> str:
-    """A key-value string: floats with 9 significant digits ("nan", "inf" as such)."""
+    """A key-value string: floats in their shortest round-trip form ("nan", "inf" as such), so
+    a ground tool parses back exactly the published value (a sim or wall-clock time included)."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -93,7 +94,7 @@ def format_value(v: float | int | str | bool) -> str:
     if isinstance(v, float):
         if math.isnan(v):
             return "nan"
-        return format(v, ".9g")
+        return repr(v)
     return str(v)
 
 

@@ -214,4 +214,5 @@ def constant_velocity_solution(t: ArrayLike, b1: float, c1: float):
     b1 = _checks.scalar("b1", b1, "1/s")
     c1 = _checks.scalar("c1", c1, "1/s^2")
     C, Sx = _cos_sinc(c1 - 0.25 * b1 * b1, t)
-    return _checks.out(np.exp(-0.5 * b1 * t) * (C + 0.5 * b1 * Sx))  # Eq 30
+    damping = np.exp(kernels.log_envelope_constant_velocity(t, b1))  # Eq 30
+    return _checks.out(damping * (C + 0.5 * b1 * Sx))

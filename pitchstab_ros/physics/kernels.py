@@ -8,7 +8,8 @@ The monitor validates its filtered state once per tick instead.
 
 No validation in this module: callers guarantee finite, physical inputs (V > 0, ρ > 0, c > 0
 where a kernel says so). Python floats in give Python floats out (``math``, no numpy scalars on
-the tick path); numpy arrays are accepted where a docstring says "floats or arrays".
+the tick path); numpy arrays are accepted where a docstring says "floats or arrays" (the
+kernels pick ``xp = np if isinstance(x, np.ndarray) else math`` for their log, sqrt and sin).
 
 The vehicle enters through :class:`VehicleConstants` (its constants regrouped once per vehicle,
 :func:`vehicle_constants` caches them for the public functions).
@@ -30,21 +31,6 @@ R_AIR = 287.05287  # J/(kg K) = R*/M0 of US 1976 (8.31432 / 0.0289644)
 J0_FIRST_ZERO_Y0 = 0.8935769662791675  # first zero of Y0 (A&S Table 9.5: 0.89357 69663)
 ASCENT_FACTOR_EXACT = (2.0 / J0_FIRST_ZERO_Y0) ** 2  # (2/j)^2 = 5.009519..., Eq 17
 ASCENT_FACTOR_PAPER = 5.0  # the paper's rounding of (2/j)^2 in Eq 17
-
-
-def _ln(x):
-    """ln x for a float (math) or an array (numpy)."""
-    return np.log(x) if isinstance(x, np.ndarray) else math.log(x)
-
-
-def _sqrt(x):
-    """√x for a float (math) or an array (numpy)."""
-    return np.sqrt(x) if isinstance(x, np.ndarray) else math.sqrt(x)
-
-
-def _sin(x):
-    """sin x for a float (math) or an array (numpy)."""
-    return np.sin(x) if isinstance(x, np.ndarray) else math.sin(x)
 
 
 @dataclass(frozen=True, slots=True)
@@ -192,7 +178,7 @@ def coasting_constants(k: VehicleConstants, rho0, beta, gamma0):
     flight-path angle, rad, with sin γ0 != 0. No validation: callers guarantee finite, physical
     inputs.
     """
-    sin_g = _sin(gamma0)
+    sin_g = (np if isinstance(gamma0, np.ndarray) else math).sin(gamma0)
     L, s = k.L, k.sigma
     mu0 = mu(k, rho0)  # Eq 14
     bls = beta * L * sin_g
@@ -212,11 +198,13 @@ def critical_altitude_ascent(k1, k2, beta, method: str = "exact"):
     """
     s = k1 + k2
     if isinstance(s, np.ndarray):
-        s = np.where(s > 0.0, s, np.nan)  # none: NaN
+        xp, s = np, np.where(s > 0.0, s, np.nan)  # none: NaN
     elif not s > 0.0:
         return None
+    else:
+        xp = math
     factor = ASCENT_FACTOR_EXACT if method == "exact" else ASCENT_FACTOR_PAPER
-    return _ln(factor * s) / beta  # Eq 17
+    return xp.log(factor * s) / beta  # Eq 17
 
 
 def critical_altitude_descent(k1, k2, k3, beta, method: str = "exact"):
@@ -229,22 +217,23 @@ def critical_altitude_descent(k1, k2, k3, beta, method: str = "exact"):
     """
     if isinstance(k1, np.ndarray):
         ok = (k1 > 0.0) & (k2 > 0.0)
-        k1 = np.where(ok, k1, np.nan)  # none: NaN
-        k2 = np.where(ok, k2, 1.0)
+        xp, k1, k2 = np, np.where(ok, k1, np.nan), np.where(ok, k2, 1.0)  # none: NaN
     elif not (k1 > 0.0 and k2 > 0.0):
         return None
+    else:
+        xp = math
     eps = k3 / k2
     if method == "exact":
-        X = 2.0 * k1 - eps + _sqrt(4.0 * k1 * k1 + eps * eps)  # §5 X*
+        X = 2.0 * k1 - eps + xp.sqrt(4.0 * k1 * k1 + eps * eps)  # §5 X*
     elif method == "eq18":
         X = 4.0 * k1 - eps  # Eq 18
     else:
         X = 4.0 * k1  # Allen
-    if isinstance(X, np.ndarray):
+    if xp is np:
         X = np.where(X > 0.0, X, np.nan)
     elif not X > 0.0:
         return None
-    return _ln(X) / beta  # §5, Eq 18
+    return xp.log(X) / beta  # §5, Eq 18
 
 
 def coasting_log_envelope(x: np.ndarray, k1: float, k2: float, k3: float):
@@ -328,7 +317,8 @@ def log_envelope_constant_acceleration(u, b0: float):
     u: V/V0 (> 0); b0: Eq 25. Also the common factor of Eqs 23 and 28. No validation: callers
     guarantee finite, physical inputs.
     """
-    return -_ln(u) - (u * u - 1.0) * (0.25 * b0)  # Eq 29
+    ln_u = np.log(u) if isinstance(u, np.ndarray) else math.log(u)
+    return -ln_u - (u * u - 1.0) * (0.25 * b0)  # Eq 29
 
 
 def coulomb_amplitude_wkb(eta0: float, p: np.ndarray) -> np.ndarray:
@@ -367,8 +357,8 @@ def envelope_rate(b, c, c_dot):
 def liouville_omega2(b, c, b_dot):
     """Liouville Ω² = c − b²/4 − ḃ/2 of α̈ + bα̇ + cα = 0 (§7), 1/s^2; floats or arrays.
 
-    b: 1/s; c: 1/s^2; b_dot: db/dt, 1/s^2. No validation: callers guarantee finite, physical
-    inputs.
+    b: 1/s, a float or an array of the result's shape (in-place arithmetic on b²); c: 1/s^2;
+    b_dot: db/dt, 1/s^2. No validation: callers guarantee finite, physical inputs.
     """
     om2 = b * b
     om2 *= -0.25
@@ -409,4 +399,5 @@ def log_density_from_pressure_temperature(ln_p, T_degC):
     ln_p: ln of the static pressure in Pa; T_degC: static temperature, degrees Celsius
     (> −273.15). No validation: callers guarantee finite, physical inputs.
     """
-    return ln_p - _ln(R_AIR * (T_degC + 273.15))  # ρ = p/(R T)
+    xp = np if isinstance(T_degC, np.ndarray) else math
+    return ln_p - xp.log(R_AIR * (T_degC + 273.15))  # ρ = p/(R T)

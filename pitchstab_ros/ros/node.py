@@ -8,7 +8,8 @@ publishes its assessments, to the interface of DESIGN.md:
   message type of each chosen by the read-only parameter ``inputs.<name>.type``;
 - outputs ``~/warning`` (latched DiagnosticStatus), ``~/coefficients``, ``~/forecast``,
   ``~/envelope``, and ``/diagnostics`` at 1 Hz of the node clock (a status per input, the
-  stability status, and the node's own status);
+  stability status, the node's own status, and ``input types``: publishers of another
+  type on an input topic, which DDS never delivers, see :mod:`.topic_check`);
 - every parameter of :data:`pitchstab_ros.monitor.PARAMETERS`, validated as a whole by the
   set-parameters callback (a rejected set keeps the old values and says why; an accepted one
   takes effect at once).
@@ -85,6 +86,7 @@ from .params import (
     validate_values,
 )
 from .qos import INPUT_QOS, input_qos_overriding, output_qos
+from .topic_check import InputTypeCheck
 
 __all__ = ["EXECUTOR_NAME", "PitchstabMonitor", "StartupError", "main", "spin_until_shutdown"]
 
@@ -158,6 +160,8 @@ class PitchstabMonitor(Node):
                 qos_overriding_options=input_qos_overriding(),
             )
 
+        # Publishers of another type on an input topic are never delivered: find and report them.
+        self._type_check = InputTypeCheck(self, self._input_types, on_error=self._failed)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self._timer = self.create_timer(_DIAGNOSTICS_PERIOD_S, self._on_timer)
@@ -259,6 +263,7 @@ class PitchstabMonitor(Node):
                 self._warnings += 1
             statuses = diagnostic_statuses(self._monitor, now, self.get_name())
             statuses.append(self._node_status())
+            statuses.append(self._type_check.status(self.get_name()))
             self._pub_diagnostics.publish(
                 diagnostic_array(statuses, time_msg(now), self._hardware_id)
             )

@@ -10,6 +10,8 @@ rclpy parses it, so that a bad file fails with a message that names the key.
 from __future__ import annotations
 
 import math
+import sys
+import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -21,6 +23,7 @@ from rcl_interfaces.msg import (
 )
 
 from pitchstab_ros.monitor import (
+    PARAMETERS,
     PARAMETERS_BY_NAME,
     ConfigError,
     InputError,
@@ -33,6 +36,7 @@ from pitchstab_ros.monitor import (
 __all__ = [
     "NODE_NAME",
     "check_ros_types",
+    "default_params_yaml",
     "descriptor",
     "is_rclpy_parameter",
     "monitor_values",
@@ -186,3 +190,75 @@ def node_name_from_args(args: Sequence[str], default: str = NODE_NAME) -> str:
                     if rule.startswith(key):
                         name = rule[len(key) :]
     return name
+
+
+_YAML_HEADER = """\
+# Node defaults of pitchstab_monitor: every parameter of pitchstab_ros.monitor.PARAMETERS.
+# Generated from that table: python -m pitchstab_ros.ros.params > config/pitchstab.yaml
+#
+#   pitchstab_monitor --ros-args --params-file config/pitchstab.yaml \\
+#       --params-file config/vehicles/reentry_probe.yaml [-p use_sim_time:=true]
+#
+# "/**" applies to the node whatever its name or namespace (-r __node:=... -r __ns:=...).
+# Later files win: load a vehicle file (config/vehicles/*.yaml) after this one; the vehicle below
+# is only the table's placeholder. Doubles are written with a decimal point (ROS 2 parameters are
+# typed: 7 is an integer and is refused for a double). inputs.<name>.type is read-only (it fixes
+# the subscription at start-up); everything else can be changed at run time with
+# `ros2 param set` and is validated as a whole (a rejected value keeps the old one).
+# Input QoS (best effort, keep last 10) can be overridden here too, e.g.
+#   qos_overrides:
+#     /velocity:
+#       subscription:
+#         reliability: reliable
+/**:
+  ros__parameters:
+"""
+
+
+def _yaml_value(v: float | int | str | bool) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        r = repr(v)
+        if "e" in r or "inf" in r or "nan" in r:
+            raise ValueError(f"default {v!r} cannot be written as a plain YAML double")
+        return r
+    return '"' + v.replace('"', '\\"') + '"'
+
+
+def default_params_yaml() -> str:
+    """The text of ``config/pitchstab.yaml``: every parameter at its default, with its
+    description as a comment, nested by the dotted name, doubles with a decimal point."""
+    lines = [_YAML_HEADER.rstrip("\n")]
+    groups: dict[str, list[ParameterSpec]] = {}
+    for spec in PARAMETERS:
+        groups.setdefault(spec.name.split(".")[0], []).append(spec)
+    for group, specs in groups.items():
+        lines.append(f"    {group}:")
+        nested: dict[str, list[tuple[str, ParameterSpec]]] = {}
+        for spec in specs:
+            rest = spec.name.split(".")[1:]
+            if len(rest) == 1:
+                lines += textwrap.wrap(
+                    spec.description, 100, initial_indent="      # ", subsequent_indent="      # "
+                )
+                lines.append(f"      {rest[0]}: {_yaml_value(spec.default)}")
+            else:
+                nested.setdefault(rest[0], []).append((".".join(rest[1:]), spec))
+        for sub, items in nested.items():
+            lines.append(f"      {sub}:")
+            for leaf, spec in items:
+                text = spec.description
+                if spec.choices and leaf == "type":
+                    text += "; one of " + ", ".join(spec.choices)
+                lines += textwrap.wrap(
+                    text, 100, initial_indent="        # ", subsequent_indent="        # "
+                )
+                lines.append(f"        {leaf}: {_yaml_value(spec.default)}")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.stdout.write(default_params_yaml())

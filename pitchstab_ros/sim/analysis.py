@@ -20,6 +20,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from pitchstab_ros.monitor.truth import cycle_envelope, envelope_turn_index, last_zero_crossing
+from pitchstab_ros.physics import kernels
 from pitchstab_ros.physics.coasting import allen_basis, coasting_constants
 from pitchstab_ros.physics.coefficients import b_coefficient, c_coefficient
 from pitchstab_ros.physics.critical import critical_altitude_ascent, critical_altitude_descent
@@ -151,7 +152,7 @@ def summarize(
     b = np.asarray(b_coefficient(veh, s.V, s.rho, s.T))
     c = np.asarray(c_coefficient(veh, s.V, s.rho, s.T, s.V_dot, s.rho_dot, s.T_dot))
     c_dot = np.gradient(c, t)
-    sonin = c_dot + 2.0 * b * c
+    sonin = kernels.sonin_indicator(b, c, c_dot)  # c' + 2bc (§5)
     skip = t > 1.0  # the gradient's first points
     neg_t = _first_sustained(t, (sonin < 0.0) & (c > 0.0) & skip, hold=1.0)
     again_t = NAN
@@ -162,7 +163,7 @@ def summarize(
     c_bad_t = float(t[np.argmax(~cpos)]) if np.any(~cpos) else NAN
     f_hz = np.sqrt(c[cpos]) / (2.0 * math.pi)
     zeta = np.full_like(c, np.inf)
-    zeta[cpos] = (sonin[cpos] / (4.0 * c[cpos])) / np.sqrt(c[cpos])
+    zeta[cpos] = kernels.envelope_rate(b[cpos], c[cpos], c_dot[cpos]) / np.sqrt(c[cpos])
     zeta[~skip] = np.inf
     k = int(np.argmin(zeta))
     zmin = float(zeta[k]) if math.isfinite(zeta[k]) else NAN

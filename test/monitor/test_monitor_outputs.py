@@ -65,7 +65,8 @@ def test_warning_status_values_in_contract_order():
         "envelope_ratio_at_horizon",
     ]
     vals = dict(st.values)
-    assert vals["critical_altitude_m"] == "22492.1235" and vals["time_to_critical_s"] == "nan"
+    assert float(vals["critical_altitude_m"]) == 22492.123456  # exact round trip
+    assert vals["time_to_critical_s"] == "nan"
     assert vals["regime"] == "unknown" and vals["b"] == "0.25"
 
 
