@@ -189,6 +189,8 @@ class BagSource:
         .srv text, rosbag2 issue #2365; a serialization format other than cdr).
     notes : list[str]
         Observations that are not damage (no metadata.yaml, QoS taken from metadata.yaml ...).
+    custom_data : dict[str, str]
+        metadata.yaml's ``custom_data`` (empty without one).
     """
 
     def __init__(self, path: Path) -> None:
@@ -214,6 +216,9 @@ class BagSource:
             msg = f"{self.path}: nothing readable ({self.damage[0]})"
             raise BagError(msg)
         self._build_topics()
+        self.custom_data: dict[str, str] = dict(
+            (self._metadata.custom_data if self._metadata else None) or {}
+        )
 
     # -- opening --------------------------------------------------------------------------
     def _resolve_files(self) -> list[Path]:

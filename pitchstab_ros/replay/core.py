@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pitchstab_ros import paths
 from pitchstab_ros.bag import (
     QOS_SENSOR_DATA,
     BagError,
@@ -125,6 +126,35 @@ def load_config(params_files: Sequence[str]) -> tuple[MonitorConfig, dict[str, A
         raise ReplayError(f"--params: {exc}") from None
 
 
+def _with_vehicle(params_files: Sequence[str], source: BagSource) -> tuple[tuple[str, ...], str]:
+    """The parameter files, with the bag's own vehicle first when none of them names a vehicle.
+
+    Bags recorded by ``pitchstab_sim`` say which shipped vehicle flew in metadata.yaml's
+    ``custom_data`` (``vehicle``); any ``--params`` vehicle wins over it. Returns the files and a
+    note saying which vehicle the replay assumes, so a summary never hides it.
+    """
+    files = tuple(params_files)
+    try:
+        given = load_params_files(list(files)) if files else {}
+    except ConfigError as exc:
+        raise ReplayError(f"--params: {exc}") from None
+    if any(k.startswith("vehicle.") and k != "vehicle.name" for k in given):
+        return files, f"vehicle: {given.get('vehicle.name', '?')} (from --params)"
+    name = source.custom_data.get("vehicle", "")
+    if name:
+        try:
+            f = str(paths.vehicle_file(name))
+        except FileNotFoundError:
+            pass
+        else:
+            return (f, *files), f"vehicle: {name} (named by the bag's custom_data; {f})"
+    default = config_from_parameters({}).values.get("vehicle.name", "?")
+    return files, (
+        f"vehicle: {default} (the parameter table's default: the bag names none; "
+        "pass --params VEHICLE.yaml for the vehicle that flew)"
+    )
+
+
 def _qos_of(source: BagSource, topic: str) -> tuple[QosProfile, ...] | QosProfile:
     profiles = source.topic(topic).qos_profiles
     return profiles if profiles else QOS_SENSOR_DATA
@@ -142,11 +172,12 @@ def replay_bag(bag: str | Path, options: ReplayOptions) -> Summary:
     """
     started = time.perf_counter()
     bag_path = Path(bag)
-    cfg, values = load_config(options.params_files)
     try:
         source = open_bag(bag_path)
     except BagError as exc:
         raise ReplayError(str(exc)) from None
+    params_files, vehicle_note = _with_vehicle(options.params_files, source)
+    cfg, values = load_config(params_files)
 
     fixed = {n: values[f"inputs.{n}.type"] for n in INPUT_NAMES if f"inputs.{n}.type" in values}
     wanted = cfg.used_inputs
@@ -168,6 +199,7 @@ def replay_bag(bag: str | Path, options: ReplayOptions) -> Summary:
         raise ReplayError(msg)
 
     summary = Summary(bag=str(source.path))
+    summary.notes.append(vehicle_note)
     summary.undecodable = dict(source.undecodable_topics)
     for name in wanted:
         if name not in bindings:
