@@ -107,7 +107,7 @@ def stamp_to_seconds(stamp: Any) -> float:
 
 
 def _norm3(v: Any) -> float:
-    return math.sqrt(float(v.x) ** 2 + float(v.y) ** 2 + float(v.z) ** 2)
+    return math.hypot(float(v.x), float(v.y), float(v.z))  # inf, not OverflowError, if huge
 
 
 _STAMPED_VALUE = {

@@ -64,9 +64,11 @@ Bad samples (counted per input and reason, see :data:`REJECT_REASONS`; the state
 valid values, or goes STALE): a non-numeric value, a stamp that is not finite or < 0, NaN, ±inf,
 V, ρ or p <= 0, a value outside :data:`BOUNDS`, a duplicate or earlier stamp than the input's
 last, an input not used by this configuration. A stamp more than ``inputs.reset_jump_s`` before
-its input's last one is a sim reset: all state is cleared (counted in ``resets``), and the
-inputs' stragglers from before the reset are rejected (``before_reset``) until each input
-delivers its first sample of the new run.
+its input's last one starts a sim reset once :data:`RESET_CONFIRM` such samples of that input
+came in a row, in order (a lone odd stamp, e.g. an unset header, is only rejected as
+``jump_back``): then all state is cleared (counted in ``resets``), and the inputs' stragglers
+from before the reset are rejected (``before_reset``) until each input delivers its first sample
+of the new run. Stamps beyond :data:`MAX_STAMP_S` are rejected as ``bad_stamp``.
 
 Memory is bounded: each input keeps at most 2 × :data:`CHANNEL_CAPACITY` samples (a window
 holding more uses the latest), the atmosphere history 256 points, the forecast score a short
@@ -117,7 +119,7 @@ BOUNDS: dict[str, tuple[float, float, bool]] = {
 
 REJECT_REASONS: tuple[str, ...] = (
     "not_a_number",  # the value or stamp is not a real number
-    "bad_stamp",  # stamp not finite, or < 0
+    "bad_stamp",  # stamp not finite, < 0, or beyond MAX_STAMP_S
     "nan",
     "inf",
     "non_positive",  # V, rho or p <= 0
@@ -126,6 +128,7 @@ REJECT_REASONS: tuple[str, ...] = (
     "out_of_order",  # earlier than the input's last sample (by less than reset_jump_s)
     "before_reset",  # a straggler from before a sim reset
     "not_used",  # the input is not used by the present configuration
+    "jump_back",  # far earlier than the input's last sample, not (yet) confirmed as a reset
 )
 
 REASONS: dict[str, str] = {
@@ -149,6 +152,8 @@ _NAN = math.nan
 _TWO_PI = 2.0 * math.pi
 _EMPTY = np.empty(0)
 _EMPTY.flags.writeable = False
+MAX_STAMP_S = 1e11  # s (3170 years): beyond any sim or epoch clock; larger stamps are rejected
+RESET_CONFIRM = 3  # consecutive samples of one input on the earlier timeline that make a reset
 _MAX_PENDING_TICKS = 2000  # most ticks emitted by one call (a huge gap or a wrong clock)
 _REFIT_TICKS = 10  # refit the atmosphere at most every this many ticks
 _HIST_SIZE = 256  # points of the (altitude, ln density) history
@@ -185,6 +190,7 @@ class _Channel:
         "bounds",
         "first_t",
         "gaps",
+        "jump",
         "last_t",
         "log",
         "n",
@@ -212,6 +218,7 @@ class _Channel:
         self.first_t = _NAN
         self.last_t = -_INF
         self.awaiting_epoch = False
+        self.jump: list[tuple[float, float]] = []  # samples on an earlier timeline, unconfirmed
 
     def append(self, t: float, x: float) -> None:
         n = self.n
@@ -439,6 +446,31 @@ class Monitor:
         for ch in self._channels.values():
             ch.awaiting_epoch = True
 
+    def _jump_back(self, ch: _Channel, t: float, x: float) -> list[Assessment]:
+        """A stamp far before the input's last one: a sim reset once RESET_CONFIRM of them came
+        in a row and in order; until then each is rejected (``jump_back``)."""
+        if ch.jump and not ch.jump[-1][0] < t:  # the new timeline must run forward
+            ch.jump.clear()
+        ch.jump.append((t, x))
+        if len(ch.jump) < RESET_CONFIRM:
+            ch.reject("jump_back")
+            return []
+        # Every input's samples on the new timeline, held so far, go into the new run in order.
+        held = sorted((tj, c.name, xj) for c in self._channels.values() for tj, xj in c.jump)
+        t_reset = ch.jump[0][0]
+        for c in self._channels.values():  # the held samples are not rejected after all
+            if c.jump:
+                left = c.rejected.get("jump_back", 0) - len(c.jump) + (c is ch)
+                if left > 0:
+                    c.rejected["jump_back"] = left
+                else:
+                    c.rejected.pop("jump_back", None)
+        self._reset(t_reset)
+        out: list[Assessment] = []
+        for tj, name, xj in held:
+            out += self.push(Sample(tj, Signal(name), xj))
+        return out
+
     # ------------------------------------------------------------------ input
     def push(self, sample: Sample) -> list[Assessment]:
         """Take one sample; return the assessments of the ticks it completed (usually none).
@@ -458,7 +490,7 @@ class Monitor:
         except (TypeError, ValueError):
             ch.reject("not_a_number")
             return []
-        if not (t >= 0.0 and t < _INF):
+        if not (t >= 0.0 and t <= MAX_STAMP_S):
             ch.reject("bad_stamp")
             return []
         if math.isnan(x):
@@ -482,12 +514,12 @@ class Monitor:
             if t == last:
                 ch.reject("duplicate")
                 return []
-            if last - t > self.config.reset_jump_s:
-                self._reset(t)
-            else:
+            if last - t <= self.config.reset_jump_s:
                 ch.reject("out_of_order")
                 return []
-        elif ch.awaiting_epoch and t > self._reset_t + self.config.reset_jump_s:
+            return self._jump_back(ch, t, x)
+        ch.jump.clear()
+        if ch.awaiting_epoch and t > self._reset_t + self.config.reset_jump_s:
             ch.reject("before_reset")
             return []
         ch.awaiting_epoch = False
@@ -515,7 +547,7 @@ class Monitor:
             now = float(now)
         except (TypeError, ValueError):
             return []
-        if not (now >= 0.0 and now < _INF):
+        if not (now >= 0.0 and now <= MAX_STAMP_S):
             return []
         if self._epoch_t0 is None:
             self._epoch_t0 = now

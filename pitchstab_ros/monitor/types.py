@@ -1,7 +1,8 @@
 """Plain data types that cross the monitor's boundary: samples in, assessments out.
 
 Nothing here knows about ROS: the node, the replay and the simulator convert their messages to
-:class:`Sample` and turn :class:`Assessment` into messages (see :mod:`pitchstab_ros.monitor.outputs`).
+:class:`Sample` and turn :class:`Assessment` into messages (see
+:mod:`pitchstab_ros.monitor.outputs`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from enum import Enum, IntEnum
 import numpy as np
 
 
-class Signal(str, Enum):
+class Signal(str, Enum):  # noqa: UP042 - str(), repr() as shells and reports print them
     """A measured quantity fed to the monitor (SI units)."""
 
     VELOCITY = "velocity"  # airspeed V, m/s
@@ -34,7 +35,7 @@ class Level(IntEnum):
     STALE = 3
 
 
-class Regime(str, Enum):
+class Regime(str, Enum):  # noqa: UP042 - as Signal
     """Flight regime the monitor recognises (with hysteresis)."""
 
     UNKNOWN = "unknown"  # not enough data yet

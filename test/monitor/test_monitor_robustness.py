@@ -32,6 +32,7 @@ from pitchstab_ros.monitor import (
     Signal,
     config_from_parameters,
 )
+from pitchstab_ros.monitor.monitor import RESET_CONFIRM
 
 V, Y, D, T, P, TEMP, A = (
     Signal.VELOCITY,
@@ -132,7 +133,9 @@ def test_every_bad_sample_class_is_rejected_counted_and_changes_nothing(flight, 
     status = mon.input_status(clean[-1].t)
     counted = {(n, r): c for n, s in status.items() for r, c in s.rejected.items()}
     assert counted == want
-    assert {r for _n, r in want} >= set(REJECT_REASONS) - {"before_reset"}
+    # before_reset and jump_back need a sim reset: test_sim_reset_clears_the_state and
+    # test_monitor_fuzz_volume's lone far-back stamps.
+    assert {r for _n, r in want} >= set(REJECT_REASONS) - {"before_reset", "jump_back"}
     assert all(r in REJECT_REASONS for _n, r in counted)
     accepted = sum(s.accepted for s in status.values())
     assert accepted == len(clean)
@@ -227,13 +230,17 @@ def test_sim_reset_clears_the_state(flight, clean):
     second = [s for s in clean if s.t < 6.0]
     mon = Monitor(cfg)
     feed(mon, first)
-    # A straggler of the old run arrives right after the reset sample of another input.
-    seq = [second[0], Sample(7.99, Y, 22000.0), *second[1:]]
+    # A straggler of the old run arrives right after the first sample of the new run: the reset
+    # is not confirmed yet (RESET_CONFIRM samples of one input on the earlier timeline), so it
+    # joins the old run, which the reset then discards with everything else.
+    straggler = Sample(7.99, Y, 22000.0)
+    seq = [second[0], straggler, *second[1:]]
     out = feed(mon, seq)
     fresh = feed(Monitor(cfg), second)
     assert [key(a) for a in out] == [key(a) for a in fresh]
     assert mon.resets == 1
-    assert mon.input_status(6.0)["altitude"].rejected == {"before_reset": 1}
+    # The held samples of the new run were taken after all: nothing is left counted as rejected.
+    assert all(not st.rejected for st in mon.input_status(6.0).values()), RESET_CONFIRM
 
 
 # ------------------------------------------------------------------ determinism
