@@ -5,10 +5,12 @@
 #       --params-file config/vehicles/reentry_probe.yaml [-p use_sim_time:=true]
 #
 # "/**" applies to the node whatever its name or namespace (-r __node:=... -r __ns:=...).
-# Later files win: load a vehicle file (config/vehicles/*.yaml) after this one; the vehicle below
-# is only the table's placeholder. Doubles are written with a decimal point (ROS 2 parameters are
-# typed: 7 is an integer and is refused for a double). inputs.<name>.type is read-only (it fixes
-# the subscription at start-up); everything else can be changed at run time with
+# Later files win. The vehicle is not set here (its keys are shown commented out): load a vehicle
+# file (config/vehicles/*.yaml) after this one; the first file that describes a vehicle must give
+# all its keys, later files may change single ones. Without one the node runs on the table's
+# default vehicle (the finned missile) and says so. Doubles are written with a decimal point
+# (ROS 2 parameters are typed: 7 is an integer, refused for a double). inputs.<name>.type is
+# read-only (it fixes the subscription at start-up); everything else can be changed at run time with
 # `ros2 param set` and is validated as a whole (a rejected value keeps the old one).
 # Input QoS (best effort, keep last 10) can be overridden here too, e.g.
 #   qos_overrides:
@@ -17,30 +19,30 @@
 #         reliability: reliable
 /**:
   ros__parameters:
-    vehicle:
-      # vehicle name (for reports and the status text)
-      name: "finned_missile"
-      # mass m, kg (> 0)
-      mass: 4000.0
-      # pitch moment of inertia I about the c.g., kg m^2 (> 0)
-      pitch_inertia: 65000.0
-      # aerodynamic reference area S, m^2 (> 0)
-      reference_area: 2.14
-      # reference length L of the rate groups qL/V, m (> 0)
-      reference_length: 1.65
-      # lift-curve slope C_L_alpha, 1/rad
-      CL_alpha: 3.0
-      # drag coefficient C_D (>= 0)
-      CD: 0.3
-      # static pitch-moment derivative C_m_alpha, 1/rad (< 0 statically stable)
-      Cm_alpha: -0.05
-      # C_m_alphadot per rate group (see vehicle.rate_reference), 1/rad
-      Cm_alphadot: -5.0
-      # pitch damping C_m_q per rate group (see vehicle.rate_reference), 1/rad
-      Cm_q: -50.0
-      # rate group of Cm_q and Cm_alphadot: 'L/V' (this package) or 'c/2V' (JSBSim, DATCOM; halved
-      # on load, L = c)
-      rate_reference: "L/V"
+    # vehicle:
+    #   # vehicle name (for reports and the status text)
+    #   name: "finned_missile"
+    #   # mass m, kg (> 0)
+    #   mass: 4000.0
+    #   # pitch moment of inertia I about the c.g., kg m^2 (> 0)
+    #   pitch_inertia: 65000.0
+    #   # aerodynamic reference area S, m^2 (> 0)
+    #   reference_area: 2.14
+    #   # reference length L of the rate groups qL/V, m (> 0)
+    #   reference_length: 1.65
+    #   # lift-curve slope C_L_alpha, 1/rad
+    #   CL_alpha: 3.0
+    #   # drag coefficient C_D (>= 0)
+    #   CD: 0.3
+    #   # static pitch-moment derivative C_m_alpha, 1/rad (< 0 statically stable)
+    #   Cm_alpha: -0.05
+    #   # C_m_alphadot per rate group (see vehicle.rate_reference), 1/rad
+    #   Cm_alphadot: -5.0
+    #   # pitch damping C_m_q per rate group (see vehicle.rate_reference), 1/rad
+    #   Cm_q: -50.0
+    #   # rate group of Cm_q and Cm_alphadot: 'L/V' (this package) or 'c/2V' (JSBSim, DATCOM; halved
+    #   # on load, L = c)
+    #   rate_reference: "L/V"
     flight:
       # steady flight-path angle gamma0, rad, positive up: 'auto' (from climb rate = V sin gamma0)
       # or a fixed value in [-pi/2, pi/2]

@@ -1,4 +1,4 @@
-"""The package installs the ROS way: package.xml format 3, and a colcon build lays out ament's tree."""
+"""The package installs the ROS way: package.xml format 3; a colcon build lays out ament's tree."""
 
 import os
 import shutil
@@ -21,7 +21,13 @@ EXEC_DEPENDS = {
     "python3-numpy",
     "python3-scipy",
 }
-SCRIPTS = {"pitchstab_monitor", "pitchstab_replay", "pitchstab_sim", "pitchstab_watch", "pitchstab_demo"}
+SCRIPTS = {
+    "pitchstab_monitor",
+    "pitchstab_replay",
+    "pitchstab_sim",
+    "pitchstab_watch",
+    "pitchstab_demo",
+}
 
 
 def test_package_xml_is_format_3_ament_python():
@@ -37,16 +43,19 @@ def test_package_xml_is_format_3_ament_python():
 def test_colcon_build_installs_ament_layout(tmp_path):
     colcon = shutil.which("colcon") or str(Path(sys.executable).with_name("colcon"))
     if not Path(colcon).exists():
-        pytest.fail("colcon is not installed: it is part of the [test] extra (pip install -e .[test])")
+        pytest.fail("colcon is not installed: it is in the [test] extra (pip install -e .[test])")
     src = tmp_path / "src" / "pitchstab_ros"
     shutil.copytree(
         ROOT,
         src,
-        ignore=shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "*.egg-info", "bags"),
+        ignore=shutil.ignore_patterns(
+            ".venv", ".git", "build", "install", "log", "*.egg-info", "bags"
+        ),
     )
     env = {k: v for k, v in os.environ.items() if not k.startswith("COLCON")}
     r = subprocess.run(
         [colcon, "build", "--event-handlers", "console_direct-"],
+        check=False,
         cwd=tmp_path,
         env=env,
         capture_output=True,

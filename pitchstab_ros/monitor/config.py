@@ -715,6 +715,7 @@ def load_params_files(
                 f"got {type(doc).__name__}",
             )
         matched = False
+        file_values: dict[str, Any] = {}
         for top, section in doc.items():
             top_s = str(top)
             if not (
@@ -741,7 +742,12 @@ def load_params_files(
                 )
             flat: dict[str, Any] = {}
             _flatten("", params, flat, repr(str(path)))
-            out.update(flat)
+            file_values.update(flat)
+        # The first file that describes a vehicle must describe all of it; later files may
+        # change single keys (a tuned coefficient).
+        if not any(k in out for k in VEHICLE_KEYS):
+            check_vehicle_complete(file_values, f"params file {str(path)!r}")
+        out.update(file_values)
         if not matched:
             raise ConfigError(
                 "ros__parameters",

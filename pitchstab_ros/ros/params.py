@@ -200,10 +200,12 @@ _YAML_HEADER = """\
 #       --params-file config/vehicles/reentry_probe.yaml [-p use_sim_time:=true]
 #
 # "/**" applies to the node whatever its name or namespace (-r __node:=... -r __ns:=...).
-# Later files win: load a vehicle file (config/vehicles/*.yaml) after this one; the vehicle below
-# is only the table's placeholder. Doubles are written with a decimal point (ROS 2 parameters are
-# typed: 7 is an integer and is refused for a double). inputs.<name>.type is read-only (it fixes
-# the subscription at start-up); everything else can be changed at run time with
+# Later files win. The vehicle is not set here (its keys are shown commented out): load a vehicle
+# file (config/vehicles/*.yaml) after this one; the first file that describes a vehicle must give
+# all its keys, later files may change single ones. Without one the node runs on the table's
+# default vehicle (the finned missile) and says so. Doubles are written with a decimal point
+# (ROS 2 parameters are typed: 7 is an integer, refused for a double). inputs.<name>.type is
+# read-only (it fixes the subscription at start-up); everything else can be changed at run time with
 # `ros2 param set` and is validated as a whole (a rejected value keeps the old one).
 # Input QoS (best effort, keep last 10) can be overridden here too, e.g.
 #   qos_overrides:
@@ -236,6 +238,7 @@ def default_params_yaml() -> str:
     for spec in PARAMETERS:
         groups.setdefault(spec.name.split(".")[0], []).append(spec)
     for group, specs in groups.items():
+        start = len(lines)
         lines.append(f"    {group}:")
         nested: dict[str, list[tuple[str, ParameterSpec]]] = {}
         for spec in specs:
@@ -257,6 +260,8 @@ def default_params_yaml() -> str:
                     text, 100, initial_indent="        # ", subsequent_indent="        # "
                 )
                 lines.append(f"        {leaf}: {_yaml_value(spec.default)}")
+        if group == "vehicle":  # from a vehicle file, never from here (see the header)
+            lines[start:] = ["    # " + ln[4:] if ln.strip() else ln for ln in lines[start:]]
     return "\n".join(lines) + "\n"
 
 

@@ -207,9 +207,13 @@ def test_vehicle_file_with_a_missing_key_is_rejected_naming_it(tmp_path):
         load_params_files([p])
     assert ei.value.key == "vehicle.CD"
     assert "partial.yaml" in str(ei.value)
-    # The same vehicle completed by a later file is fine.
+    # Nor may a later file complete it: the first file that describes a vehicle gives all of it.
     q = _write(tmp_path, "cd.yaml", "/**:\n  ros__parameters:\n    vehicle: {CD: 0.4}\n")
-    assert load_params_files([p, q])["vehicle.CD"] == 0.4
+    with pytest.raises(ConfigError) as ei:
+        load_params_files([p, q])
+    assert ei.value.key == "vehicle.CD"
+    # A complete vehicle, then a file that tunes one coefficient: fine.
+    assert load_params_files([VEHICLE_FILES[0], q])["vehicle.CD"] == 0.4
 
 
 def test_vehicle_file_with_a_bad_value_names_the_key(tmp_path):

@@ -74,8 +74,11 @@ def test_shipped_config_is_the_generated_one():
 
 def test_shipped_config_sets_every_parameter_to_its_default():
     values = load_params_files([CONFIG / "pitchstab.yaml"])
-    assert set(values) == {p.name for p in PARAMETERS}
+    # Every parameter but the vehicle's, which comes from a vehicle file (commented out here).
+    assert set(values) == {p.name for p in PARAMETERS if not p.name.startswith("vehicle.")}
     for p in PARAMETERS:
+        if p.name.startswith("vehicle."):
+            continue
         assert values[p.name] == p.default and type(values[p.name]) is type(p.default), p.name
     check_ros_types(values)  # doubles written with a decimal point
     for vehicle in sorted((CONFIG / "vehicles").glob("*.yaml")):
