@@ -65,7 +65,7 @@ valid values, or goes STALE): a non-numeric value, a stamp that is not finite or
 V, ρ or p <= 0, a value outside :data:`BOUNDS`, a duplicate or earlier stamp than the input's
 last, an input not used by this configuration. A stamp more than ``inputs.reset_jump_s`` before
 its input's last one starts a sim reset once :data:`RESET_CONFIRM` such samples of that input
-came in a row, in order (a lone odd stamp, e.g. an unset header, is only rejected as
+came in a row, in order, without gaps (a lone odd stamp, e.g. an unset header, is only rejected as
 ``jump_back``): then all state is cleared (counted in ``resets``), and the inputs' stragglers
 from before the reset are rejected (``before_reset``) until each input delivers its first sample
 of the new run. Stamps beyond :data:`MAX_STAMP_S` are rejected as ``bad_stamp``.
@@ -448,9 +448,11 @@ class Monitor:
 
     def _jump_back(self, ch: _Channel, t: float, x: float) -> list[Assessment]:
         """A stamp far before the input's last one: a sim reset once RESET_CONFIRM of them came
-        in a row and in order; until then each is rejected (``jump_back``)."""
-        if ch.jump and not ch.jump[-1][0] < t:  # the new timeline must run forward
-            ch.jump.clear()
+        in a row, in order and without a gap longer than ``inputs.stale_timeout_s`` (so an
+        unset stamp followed by the flight is not a run); until then each is rejected
+        (``jump_back``)."""
+        if ch.jump and not ch.jump[-1][0] < t <= ch.jump[-1][0] + self._stale:
+            ch.jump.clear()  # the new timeline runs forward, without a gap
         ch.jump.append((t, x))
         if len(ch.jump) < RESET_CONFIRM:
             ch.reject("jump_back")

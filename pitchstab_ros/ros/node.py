@@ -40,6 +40,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -92,7 +93,8 @@ __all__ = ["EXECUTOR_NAME", "PitchstabMonitor", "StartupError", "main", "spin_un
 
 EXECUTOR_NAME = "EventsExecutor"
 _F64 = "std_msgs/msg/Float64"
-_DIAGNOSTICS_PERIOD_S = 1.0
+_DIAGNOSTICS_PERIOD_S = 1.0  # s of the node clock
+_POLL_PERIOD_S = 0.02  # s of the steady clock
 _WARNING_PERIOD_S = 1.0
 _LOG_THROTTLE_S = 5.0
 _EXIT_CONFIG = 2
@@ -164,7 +166,14 @@ class PitchstabMonitor(Node):
         self._type_check = InputTypeCheck(self, self._input_types, on_error=self._failed)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self._timer = self.create_timer(_DIAGNOSTICS_PERIOD_S, self._on_timer)
+        # A steady-clock poll that runs the 1 Hz work per second of the node clock (sim time when
+        # use_sim_time): the EventsExecutor stops serving sim-time timers once its input queues
+        # overflow (ros2/rclcpp#2457), and a steady timer keeps /diagnostics, STALE and the
+        # warning repeat alive. 50 Hz polling keeps 1 Hz of sim time up to 50x real time.
+        self._timer_last = -math.inf
+        self._timer = self.create_timer(
+            _POLL_PERIOD_S, self._on_poll, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
 
         # Latch a first status, so that a ground tool sees the monitor before the first tick.
         now = self._now()
@@ -247,6 +256,14 @@ class PitchstabMonitor(Node):
                 self._failed(f"{input_name} input", exc)
 
         return on_message
+
+    def _on_poll(self) -> None:
+        now = self._now()
+        if now <= 0.0:  # sim time before the first /clock
+            return
+        if now - self._timer_last >= _DIAGNOSTICS_PERIOD_S or now < self._timer_last:
+            self._timer_last = now
+            self._on_timer()
 
     def _on_timer(self) -> None:
         try:

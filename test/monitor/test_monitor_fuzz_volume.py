@@ -680,3 +680,45 @@ def test_message_conversion_never_raises_on_extreme_fields(input_name, msgtype):
             st = mon.input_status(0.0).get(input_name)
             assert st is not None and st.accepted + sum(st.rejected.values()) == n
     assert n == len(EXTREME_FIELDS) ** 3 * len(EXTREME_STAMPS)
+
+
+@pytest.mark.parametrize(
+    "odd",
+    [
+        # (signal, stamp) pushed in this order between the two halves of the flight
+        [("velocity", 5000.0), ("altitude", 5000.0), ("thrust", 5000.0),
+         ("velocity", 0.0), ("altitude", 0.0), ("thrust", 0.0)],
+        [("velocity", 5000.0), ("velocity", 0.0)],
+        [("velocity", 0.0), ("velocity", 5000.0), ("velocity", 0.0)],
+        [("altitude", 2.147483648e9), ("thrust", 2.147483648e9), ("altitude", 0.0)],
+    ],
+)  # fmt: skip
+def test_odd_stamps_far_ahead_and_unset_do_not_silence_the_monitor(odd):
+    """The node's fuzz found this: stamped inputs get a valid sample stamped far ahead (accepted:
+    a gap), then one with an unset stamp (0 s), then the flight goes on; density (Float64,
+    stamped on arrival) never had an odd stamp. Whatever the monitor makes of the odd samples
+    (a reset or not), the ticks must be assessed again within 2 x (inputs.stale_timeout_s +
+    inputs.filter_window_s) of the flight's return, not STALE for ever."""
+    cfg = config_from_parameters({})
+    mon = Monitor(cfg)
+    ss = list(soak_samples(100_000, 102_000))  # 1000 s .. 1020 s, 4 inputs at 100 Hz
+    half = len(ss) // 2
+    for i, s in enumerate(ss[:half]):
+        mon.push(s)
+        if i % 100 == 99:
+            mon.advance(s.t)
+    value = {"velocity": 300.0, "altitude": 8000.0, "thrust": 0.0}
+    for name, stamp in odd:
+        mon.push(Sample(stamp, Signal(name), value[name]))
+    after = []
+    for i, s in enumerate(ss[half:]):
+        after += mon.push(s)
+        if i % 100 == 99:
+            after += mon.advance(s.t)
+    back = ss[half].t + 2.0 * (cfg.stale_timeout_s + cfg.filter_window_s) + 2.0 / cfg.rate_hz
+    late = [a for a in after if a.t > back]
+    levels = Counter((a.level.name, a.reason) for a in late)
+    status = {n: s.rejected for n, s in mon.input_status(ss[-1].t).items()}
+    assert late, "no tick after the odd samples"
+    assert all(a.level is not Level.STALE for a in late), (levels, status, mon.resets)
+    assert mon.internal_errors == 0

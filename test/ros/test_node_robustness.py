@@ -50,9 +50,11 @@ from node_flights import TEMPERATURE_C, Flight
 from node_harness import (
     CONFIG,
     LATCHED,
+    REPO,
     NodeProcess,
     Probe,
     key_values,
+    monitor_command,
     write_params,
 )
 from rcl_interfaces.msg import ParameterType
@@ -237,7 +239,7 @@ class Target:
     diagnostics: list[tuple[float, DiagnosticArray]] = field(default_factory=list)
     warnings: list[tuple[float, DiagnosticStatus]] = field(default_factory=list)
     coefficients: list[tuple[float, list[float]]] = field(default_factory=list)
-    envelope_stamps: list[float] = field(default_factory=list)  # tick times t_k, s
+    envelope_stamps: list[tuple[float, int]] = field(default_factory=list)  # (t_k s, points)
 
     def latest(self, task: str) -> DiagnosticStatus | None:
         name = f"{self.proc.name}: {task}"
@@ -302,7 +304,7 @@ class Rig:
                 JointTrajectory,
                 proc.topic("~/envelope"),
                 lambda m, t=t: t.envelope_stamps.append(
-                    m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                    (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, len(m.points))
                 ),
                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
             )
@@ -448,6 +450,100 @@ def rig(tmp_path_factory):
         r.close()
 
 
+# ---------------------------------------------------------------------------------- start-up
+def _vehicle_text(drop: str | None = None, **replace: str) -> str:
+    """config/vehicles/finned_missile.yaml without the line of key ``drop`` and with the values
+    of ``replace`` (raw YAML text)."""
+    out = []
+    for line in VEHICLE.read_text().splitlines():
+        key = line.strip().split(":", 1)[0]
+        if drop is not None and key == drop:
+            continue
+        if key in replace:
+            line = line.split(":", 1)[0] + ": " + replace[key]
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
+# (id, what to write after config/pitchstab.yaml + the vehicle file (None: only a vehicle file
+#  without Cm_alpha; False: no params files), extra args, substrings of the one line on stderr)
+STARTUP = [
+    # The documented command line: defaults, then the vehicle file, which lacks a key. The
+    # placeholder vehicle of config/pitchstab.yaml must not fill it in.
+    ("vehicle_missing_key", ["vehicle:Cm_q"], [], ["vehicle.Cm_q", "missing"]),
+    ("vehicle_missing_key_alone", None, [], ["vehicle.Cm_alpha", "missing"]),
+    ("vehicle_string_for_double", ["vehicle:mass=heavy"], [], ["vehicle.mass"]),
+    ("vehicle_nan_mass", ["vehicle:mass=.nan"], [], ["vehicle.mass"]),
+    # -p alone: rclpy lets params files win over -p, whatever the order.
+    ("override_string_for_double", False, ["-p", "vehicle.mass:=heavy"], ["vehicle.mass"]),
+    ("double_for_integer", ["forecast.points=20.5"], [], ["forecast.points"]),
+    ("string_for_bool", ["inputs.thrust.required=yes_please"], [], ["inputs.thrust.required"]),
+    ("inf_timeout", ["inputs.stale_timeout_s=.inf"], [], ["inputs.stale_timeout_s"]),
+]
+
+
+@pytest.fixture(scope="module")
+def startup_outcomes(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("startup_robustness")
+    procs = {}
+    for name, files, args, _ in STARTUP:
+        paths = []
+        if files is False:
+            pass
+        elif files is None:
+            f = tmp / f"{name}.yaml"
+            f.write_text(_vehicle_text(drop="Cm_alpha"))
+            paths = [f]
+        else:
+            paths = [CONFIG / "pitchstab.yaml", VEHICLE]
+            for spec in files:
+                f = tmp / f"{name}.yaml"
+                if spec.startswith("vehicle:"):
+                    what = spec[len("vehicle:") :]
+                    if "=" in what:
+                        k, v = what.split("=", 1)
+                        f.write_text(_vehicle_text(**{k: v}))
+                    else:
+                        f.write_text(_vehicle_text(drop=what))
+                    paths = [CONFIG / "pitchstab.yaml", f]
+                else:
+                    k, v = spec.split("=", 1)
+                    nested = k.split(".")
+                    text = "/**:\n  ros__parameters:\n"
+                    for depth, part in enumerate(nested[:-1]):
+                        text += "    " + "  " * depth + part + ":\n"
+                    text += "    " + "  " * (len(nested) - 1) + f"{nested[-1]}: {v}\n"
+                    f.write_text(text)
+                    paths.append(f)
+        cmd = [*monitor_command(), "--ros-args"]
+        for f in paths:
+            cmd += ["--params-file", str(f)]
+        cmd += args
+        procs[name] = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO
+        )
+    out = {}
+    for name, p in procs.items():
+        try:
+            stdout, stderr = p.communicate(timeout=30)  # a refused start exits at once
+        except subprocess.TimeoutExpired:
+            p.send_signal(signal.SIGINT)
+            stdout, stderr = p.communicate(timeout=15)
+            stderr += "\n<still running after 30 s: the start was not refused>"
+        out[name] = (p.returncode, stdout, stderr)
+    return out
+
+
+@pytest.mark.parametrize(("name", "expected"), [(c[0], c[3]) for c in STARTUP])
+def test_bad_start_up_files_fail_with_a_line_naming_the_key(startup_outcomes, name, expected):
+    rc, stdout, stderr = startup_outcomes[name]
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert rc == 2, f"exit status {rc}\nstdout:\n{stdout[-2000:]}\nstderr:\n{stderr[-2000:]}"
+    assert len(lines) == 1 and lines[0].startswith("pitchstab_monitor: "), stderr
+    for s in expected:
+        assert s in lines[0], f"{s!r} not in {lines[0]!r}"
+
+
 # ---------------------------------------------------------------------------------- the tests
 @pytest.mark.parametrize("key", sorted(NODES))
 def test_fuzz_every_message_is_received_and_counted(rig, key):
@@ -492,14 +588,15 @@ def test_fuzz_every_message_is_received_and_counted(rig, key):
 @pytest.mark.parametrize("key", sorted(NODES))
 def test_node_stays_alive_and_responsive_through_the_flood(rig, key):
     """No callback failed; /diagnostics and ~/warning kept coming. fb (the shipped best-effort
-    inputs: a flood is dropped at the queue) must answer during the flood; fa (keep-all
-    inputs, so its executor works through the whole backlog in order) once it is through."""
+    inputs: a flood is dropped at the queue) must answer during the flood (and the 2 s after
+    it); fa (keep-all inputs, so its executor works through the whole backlog in order) once it
+    is through."""
     t = rig.targets[key]
     assert t.proc.alive()
     node = t.node_values()
     assert node["callback_failures"] == "0", node
     assert "Traceback" not in t.proc.log(), t.proc.log()[-3000:]
-    t0, t1 = rig.window
+    t0, t1 = rig.window[0], rig.window[1] + 2.0  # the flood, and 2 s after it
     if t.lossless:
         t0, t1 = rig.settled, rig.settled + 3.0
     print(f"node {key}: checked window {t1 - t0:.1f} s")
@@ -510,6 +607,7 @@ def test_node_stays_alive_and_responsive_through_the_flood(rig, key):
         assert times, f"no {name} from node {key} in the window"
         edges = [t0, *times, t1]
         worst = max(b - a for a, b in itertools.pairwise(edges))
+        print(f"  {name}: {len(times)} in the window, longest silence {worst:.2f} s")
         assert worst < 5.0, f"{name} of node {key} silent for {worst:.1f} s"
     stab = t.latest("stability")
     assert stab is not None and stab.level in (
@@ -701,12 +799,19 @@ def test_a_valid_flight_after_the_flood_gives_the_core_coefficients(rig):
         assert abs(v[i_mu] / exp["mu"][0] - 1.0) < TOL, (v[i_mu], exp["mu"][0])
 
     # fa: accelerating. Each tick publishes ~/coefficients then ~/envelope (header.stamp = the
-    # tick time t_k): the i-th of each belong together.
-    stamps = fa.envelope_stamps[ne:]
-    assert len(stamps) == len(fa.coefficients[na:]), "~/envelope and ~/coefficients out of step"
-    pairs = [(t_k - t_start, v) for t_k, (_, v) in zip(stamps, fa.coefficients[na:], strict=True)]
+    # tick time t_k, points only for an assessed tick): the i-th assessed coefficients and the
+    # i-th envelope with points belong together. (STALE ticks can come in bursts of up to 2000
+    # when the clock runs ahead of the stamps: the depth-1 ~/envelope then keeps the last.)
+    stamps = [t_k for t_k, n_points in fa.envelope_stamps[ne:] if n_points > 0]
+    assessed = [v for _, v in fa.coefficients[na:] if math.isfinite(v[i_b])]
+    assert len(stamps) == len(assessed), "~/envelope and ~/coefficients out of step"
+    pairs = [(t_k - t_start, v) for t_k, v in zip(stamps, assessed, strict=True)]
     got = [(tau, v) for tau, v in pairs if math.isfinite(v[i_b])]
-    print(f"fa: {len(got)} assessed ticks of {len(pairs)}")
+    print(f"fa: {len(got)} assessed ticks of {len(fa.coefficients) - na}")
+    if not got:
+        print("fa stability:", fa.latest("stability").message)
+        for n in ("velocity", "altitude", "density", "thrust"):
+            print(f"fa {n} input:", key_values(fa.latest(f"{n} input")))
     assert len(got) >= 0.6 * FLIGHT_S * 10.0, "too few assessed ticks after the flood"
     for tau, v in got:
         assert 0.0 < tau < FLIGHT_S + 1.0, tau
