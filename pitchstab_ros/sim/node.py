@@ -184,6 +184,9 @@ def _run_ros(
         rclpy.spin_until_future_complete(node, node.done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:  # rclpy's RCLError: a signal shut the context down mid-spin
+        if rclpy.ok():
+            raise
     finally:
         if recorder is not None:
             recorder.close()  # what was published so far is a complete bag

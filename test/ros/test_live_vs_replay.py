@@ -1,10 +1,13 @@
 """The live node over DDS and the offline replay give the same answers for the same flight.
 
-The inputs of a shipped bag (``bags/reentry_probe``, recorded by the simulator) are published to
-a real ``pitchstab_monitor`` process with their original timing on sim time (``/clock`` of each
-log time before the samples of that time, so the node stamps its std_msgs/Float64 inputs with
-exactly the bag's log time), and the node's ``~/coefficients`` and ``~/warning`` are recorded by
-a separate subscriber. ``pitchstab_replay`` runs the same bag with the same parameter files. The
+The first 45 s of a shipped bag (``bags/reentry_probe``, recorded by the simulator) are turned
+into a flight bag of stamped messages (TwistStamped, PointStamped, WrenchStamped, and the density
+as FluidPressure + Temperature at 15 °C, each stamped with the sample's time). Its inputs are
+published to a real ``pitchstab_monitor`` process with their original timing on sim time, and
+the node's ``~/coefficients`` and ``~/warning`` are recorded by a separate subscriber. Header
+stamps make the node's samples independent of how the topics interleave on arrival (a
+std_msgs/Float64 sample that overtook its /clock would be stamped one step early).
+``pitchstab_replay`` runs the same bag with the same parameter files. The
 two must agree: the same warnings (level, reason) at the same times, and the coefficient vectors
 of every forecast tick equal to a tight tolerance. Decoded messages are compared, not CDR bytes.
 """
@@ -13,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,14 +30,23 @@ from node_harness import (
 )
 
 from pitchstab_ros import paths
-from pitchstab_ros.bag import open_bag
+from pitchstab_ros.bag import QOS_SENSOR_DATA, BagWriter, make_message, open_bag
+from pitchstab_ros.physics import R_AIR
 from pitchstab_ros.replay import ReplayOptions, replay_bag
 
 pytestmark = pytest.mark.ros
 
 BAG = paths.share_dir() / "bags" / "reentry_probe"
 VEHICLE = paths.vehicle_file("reentry_probe")
-INPUTS = ("velocity", "altitude", "density", "thrust")
+INPUTS = ("velocity", "altitude", "pressure", "temperature", "thrust")
+TYPES = {
+    "velocity": "geometry_msgs/msg/TwistStamped",
+    "altitude": "geometry_msgs/msg/PointStamped",
+    "pressure": "sensor_msgs/msg/FluidPressure",
+    "temperature": "sensor_msgs/msg/Temperature",
+    "thrust": "geometry_msgs/msg/WrenchStamped",
+}
+T_AIR_C = 15.0  # the converted bag's static temperature; p = rho R T
 LIVE_UNTIL_S = 45.0  # past the first WARN (8.5 s) and the first ERROR (38.8 s)
 RATE_FACTOR = 2.0  # sim time runs at twice real time: 22.5 s of wall time
 COEFF_RTOL = 1e-12  # same samples, same code: only the last bits may differ (none expected)
@@ -58,15 +71,52 @@ def _changes(statuses) -> list[tuple[int, str, float]]:
     return out
 
 
+def _stamped_fields(name: str, t_ns: int, value: float) -> dict:
+    stamp = {"sec": t_ns // 1_000_000_000, "nanosec": t_ns % 1_000_000_000}
+    return {
+        "velocity": {"twist": {"linear": {"x": value}}},
+        "altitude": {"point": {"z": value}},
+        "pressure": {"fluid_pressure": value * R_AIR * (T_AIR_C + 273.15)},
+        "temperature": {"temperature": T_AIR_C},
+        "thrust": {"wrench": {"force": {"x": value}}},
+    }[name] | {"header": {"stamp": stamp}}
+
+
 @pytest.fixture(scope="module")
-def replayed(tmp_path_factory) -> tuple[list[list[float]], list]:
+def flight(tmp_path_factory) -> tuple[Path, Path, list[tuple[int, str, dict]]]:
+    """The converted bag, a params file selecting its types, and its messages in time order."""
+    tmp = tmp_path_factory.mktemp("flight")
+    events: list[tuple[int, str, dict]] = []
+    for m in open_bag(BAG).messages(["/velocity", "/altitude", "/density", "/thrust"]):
+        if m.log_time_ns * 1e-9 > LIVE_UNTIL_S:
+            break
+        name = m.topic[1:]
+        for inp in ("pressure", "temperature") if name == "density" else (name,):
+            events.append((m.log_time_ns, inp, _stamped_fields(inp, m.log_time_ns, m.msg.data)))
+    bag = tmp / "stamped"
+    with BagWriter(bag) as w:
+        for name in INPUTS:
+            w.add_topic(f"/{name}", TYPES[name], QOS_SENSOR_DATA)
+        for t_ns, name, fields in events:
+            w.write(f"/{name}", t_ns, make_message(TYPES[name], **fields))
+    params = write_params(
+        tmp / "types.yaml",
+        {"atmosphere.source": "pressure_temperature"}
+        | {f"inputs.{n}.type": TYPES[n] for n in INPUTS},
+    )
+    return bag, params, events
+
+
+@pytest.fixture(scope="module")
+def replayed(flight, tmp_path_factory) -> tuple[list[list[float]], list]:
+    bag, params, _events = flight
     out = tmp_path_factory.mktemp("replay") / "out"
     opts = ReplayOptions(
-        params_files=(str(paths.config_file("pitchstab.yaml")), str(VEHICLE)),
+        params_files=(str(paths.config_file("pitchstab.yaml")), str(VEHICLE), str(params)),
         output=str(out),
         write_inputs=False,
     )
-    replay_bag(BAG, opts)
+    replay_bag(bag, opts)
     src = open_bag(out)
     coeffs = [list(m.msg.data) for m in src.messages(["/pitchstab_monitor/coefficients"])]
     warnings = [m.msg for m in src.messages(["/pitchstab_monitor/warning"])]
@@ -74,28 +124,31 @@ def replayed(tmp_path_factory) -> tuple[list[list[float]], list]:
 
 
 @pytest.fixture(scope="module")
-def live(tmp_path_factory) -> tuple[list[list[float]], list]:
+def live(flight, tmp_path_factory) -> tuple[list[list[float]], list]:
     from diagnostic_msgs.msg import DiagnosticStatus
     from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import Float64, Float64MultiArray
+    from std_msgs.msg import Float64MultiArray
 
+    from pitchstab_ros.ros.convert import import_message
+
+    _bag, types_params, events = flight
     tmp = tmp_path_factory.mktemp("live")
-    # Reliable inputs with a deep queue: a user's qos_overrides, so no sample is dropped and the
-    # node sees exactly the bag's sequence.
+    # Reliable inputs with a deep queue: a user's qos_overrides, so no sample is dropped.
     extra = write_params(
         tmp / "live.yaml", {"use_sim_time": True, **reliable_input_overrides("", INPUTS)}
     )
     node = NodeProcess(
         "pitchstab_monitor",
         "",
-        [paths.config_file("pitchstab.yaml"), VEHICLE, extra],
+        [paths.config_file("pitchstab.yaml"), VEHICLE, types_params, extra],
         tmp / "node.log",
     )
     probe = Probe("live_vs_replay_probe")
     try:
         n = probe.node
         clock = n.create_publisher(Clock, "/clock", RELIABLE_DEEP)
-        pubs = {name: n.create_publisher(Float64, f"/{name}", RELIABLE_DEEP) for name in INPUTS}
+        cls = {name: import_message(TYPES[name]) for name in INPUTS}
+        pubs = {name: n.create_publisher(cls[name], f"/{name}", RELIABLE_DEEP) for name in INPUTS}
         coeffs: list[list[float]] = []
         warnings: list = []
         n.create_subscription(
@@ -118,26 +171,17 @@ def live(tmp_path_factory) -> tuple[list[list[float]], list]:
         )
         assert matched, "node did not match the probe's endpoints:\n" + node.log()[-2000:]
 
-        # The bag's inputs in log-time order, grouped by log time.
-        src = open_bag(BAG)
-        steps: dict[int, list[tuple[str, float]]] = {}
-        for m in src.messages([f"/{name}" for name in INPUTS]):
-            if m.log_time_ns * 1e-9 > LIVE_UNTIL_S:
-                break
-            steps.setdefault(m.log_time_ns, []).append((m.topic[1:], float(m.msg.data)))
-        # Original timing at RATE_FACTOR: the clock of each step at its wall time, its samples
-        # half a step later, so the node has taken that clock when they arrive (std_msgs/Float64
-        # is stamped with the node clock on arrival; a sample that overtakes its clock would be
-        # stamped one step early).
+        steps: dict[int, list[tuple[str, dict]]] = {}
+        for t_ns, name, fields in events:
+            steps.setdefault(t_ns, []).append((name, fields))
+        # Original timing at RATE_FACTOR: the clock of each step, then its samples.
         times = sorted(steps)
         wall0 = time.monotonic()
-        for i, t_ns in enumerate(times):
-            step_s = ((times[i + 1] if i + 1 < len(times) else t_ns) - t_ns) * 1e-9
+        for t_ns in times:
             _sleep_until(wall0 + (t_ns - times[0]) * 1e-9 / RATE_FACTOR)
             clock.publish(Clock(clock=_time(t_ns)))
-            _sleep_until(time.monotonic() + 0.5 * step_s / RATE_FACTOR)
-            for name, value in steps[t_ns]:
-                pubs[name].publish(Float64(data=value))
+            for name, fields in steps[t_ns]:
+                pubs[name].publish(_rclpy_message(cls[name], fields))
             probe.spin_once(0.0)
         n_ticks = math.floor(LIVE_UNTIL_S * 10.0 + 1e-9)  # ticks 0 .. 44.9 s complete
         done = probe.spin_until(lambda: len(coeffs) >= n_ticks, timeout=60.0)
@@ -147,6 +191,21 @@ def live(tmp_path_factory) -> tuple[list[list[float]], list]:
     finally:
         probe.close()
         node.stop()
+
+
+def _rclpy_message(cls, fields: dict):
+    """An rclpy message of ``cls`` with the nested ``fields``."""
+    msg = cls()
+    _fill(msg, fields)
+    return msg
+
+
+def _fill(obj, fields: dict) -> None:
+    for key, value in fields.items():
+        if isinstance(value, dict):
+            _fill(getattr(obj, key), value)
+        else:
+            setattr(obj, key, value)
 
 
 def _sleep_until(deadline: float) -> None:
