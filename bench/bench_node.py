@@ -42,32 +42,23 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _common import (
+    CONFIG,
+    LAT_TICK_HZ,
+    LAT_Y,
+    TEMPERATURE_C,
+    bench_env,
+    lat_speed,
+    pct,
+    spawn,
+)
 
-REPO = Path(__file__).resolve().parents[1]
-CONFIG = REPO / "config"
 INPUTS4 = ("velocity", "altitude", "density", "thrust")
 LAT_INPUTS = ("pressure", "temperature", "altitude", "velocity")  # velocity last: it completes
 LAT_RATE_HZ = 1000.0
-LAT_TICK_HZ = 50.0
-LAT_V0, LAT_DECEL, LAT_Y = 600.0, 100.0, 30000.0  # m/s, m/s^2, m
-LAT_PERIOD = 0.4  # s: hold, decelerate, hold, accelerate, 0.1 s each
-TEMPERATURE_C = 15.0
 
 
 # ---------------------------------------------------------------------------- common helpers
-def _env() -> dict[str, str]:
-    env = os.environ.copy()
-    env.setdefault("ROS_DOMAIN_ID", str(101 + os.getpid() % 100))
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="pitchstab_bench_log_"))
-    return env
-
-
-def _spawn(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    f = open(log, "w")  # noqa: SIM115 - the child owns it
-    return subprocess.Popen(args, env=env, stdout=f, stderr=subprocess.STDOUT, cwd=REPO)
-
-
 def _me(role: str, *extra: str) -> list[str]:
     return [sys.executable, str(Path(__file__).resolve()), "--role", role, *extra]
 
@@ -101,11 +92,6 @@ def _wait_matched(node, pubs, timeout: float = 30.0) -> None:
         rclpy.spin_once(node, timeout_sec=0.05)
 
 
-def _pct(x: np.ndarray, q: float) -> float:
-    return float(np.percentile(x, q)) if x.size else math.nan
-
-
-# ---------------------------------------------------------------------------- child roles
 def role_blast(args) -> None:
     """Publish Float64 round robin on the 4 inputs, as fast as possible or at --rate per topic."""
     import rclpy
@@ -197,18 +183,6 @@ def role_bare(args) -> None:
         rclpy.try_shutdown()
 
 
-def _lat_speed(tau: float) -> float:
-    ph = tau % LAT_PERIOD
-    q = LAT_PERIOD / 4
-    if ph < q:
-        return LAT_V0
-    if ph < 2 * q:
-        return LAT_V0 - LAT_DECEL * (ph - q)
-    if ph < 3 * q:
-        return LAT_V0 - LAT_DECEL * q
-    return LAT_V0 - LAT_DECEL * q + LAT_DECEL * (ph - 3 * q)
-
-
 def role_flight(args) -> None:
     """Publish the latency flight at 4 x 1 kHz on absolute deadlines; save send times."""
     import rclpy
@@ -255,7 +229,7 @@ def role_flight(args) -> None:
         lateness[i] = now - due
         st_ns = wall0 + i * period_ns
         sec, nsec = divmod(st_ns, 1_000_000_000)
-        msgs["velocity"].twist.linear.x = _lat_speed(i / LAT_RATE_HZ)
+        msgs["velocity"].twist.linear.x = lat_speed(i / LAT_RATE_HZ)
         for name in LAT_INPUTS:
             m = msgs[name]
             m.header.stamp.sec = sec
@@ -449,13 +423,13 @@ def throughput(env, tmp: Path, tap: DiagnosticsTap, duration: float, rate: float
     for r in range(runs):
         for kind in ("bare", "node"):
             if kind == "bare":
-                sub = _spawn(_me("bare"), env, tmp / f"bare{r}.log")
+                sub = spawn(_me("bare"), env, tmp / f"bare{r}.log")
                 who = "bare_subscriber"
             else:
-                sub = _spawn(_node_cmd(node_files), env, tmp / f"node{r}.log")
+                sub = spawn(_node_cmd(node_files), env, tmp / f"node{r}.log")
                 who = "pitchstab_monitor"
             log = tmp / f"blast_{kind}{r}_{rate:g}.log"
-            pub = _spawn(_me("blast", "--duration", str(duration), "--rate", str(rate)), env, log)
+            pub = spawn(_me("blast", "--duration", str(duration), "--rate", str(rate)), env, log)
             tap.spin_while(pub, duration + 60)
             _stop(sub)
             start, end, info = _parse_window(log)
@@ -482,19 +456,19 @@ def latency(env, tmp: Path, duration: float, subject: str = "node") -> dict:
     )
     node_log = tmp / f"lat_{subject}.log"
     if subject == "node":
-        node = _spawn(_node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params]), env, node_log)
+        node = spawn(_node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params]), env, node_log)
     else:
-        node = _spawn(_me("relay"), env, node_log)
+        node = spawn(_me("relay"), env, node_log)
     rec_out = tmp / f"events_{subject}.json"
     rec_log = tmp / f"receiver_{subject}.log"
-    rec = _spawn(_me("receiver", "--out", str(rec_out)), env, rec_log)
+    rec = spawn(_me("receiver", "--out", str(rec_out)), env, rec_log)
     deadline = time.monotonic() + 60
     while "READY" not in rec_log.read_text():
         if time.monotonic() > deadline or rec.poll() is not None:
             raise SystemExit(f"receiver not ready:\n{rec_log.read_text()}")
         time.sleep(0.05)
     sends_file = tmp / f"sends_{subject}.npz"
-    pub = _spawn(
+    pub = spawn(
         _me("flight", "--duration", str(duration), "--out", str(sends_file)),
         env,
         tmp / f"flight_{subject}.log",
@@ -536,7 +510,7 @@ def latency(env, tmp: Path, duration: float, subject: str = "node") -> dict:
         "node_timing": {k: v for k, v in node_timing.items() if k.endswith(("median", "max"))},
         "all": np.array(lat_all),
         "changes": np.array(lat_change),
-        "pub_late_p99_ms": _pct(lateness * 1e-6, 99),
+        "pub_late_p99_ms": pct(lateness * 1e-6, 99),
         "rounds": int(stamps.size),
         "node_log": node_log.read_text()[-2000:],
     }
@@ -562,7 +536,7 @@ def main() -> None:
         }[args.role](args)
         return
 
-    env = _env()
+    env = bench_env(101, "pitchstab_bench_log_")
     os.environ.update(env)
     tmp = Path(tempfile.mkdtemp(prefix="pitchstab_bench_node_"))
     runs = args.runs or (1 if args.quick else 2)
@@ -620,8 +594,8 @@ def main() -> None:
         for key, label in rows if subject == "node" else rows[1:]:
             x = lat[key]
             print(
-                f"    {label:36s}: n={x.size:5d}  p50 {_pct(x, 50):6.3f} ms  "
-                f"p99 {_pct(x, 99):6.3f} ms  max {np.max(x) if x.size else math.nan:6.3f} ms"
+                f"    {label:36s}: n={x.size:5d}  p50 {pct(x, 50):6.3f} ms  "
+                f"p99 {pct(x, 99):6.3f} ms  max {np.max(x) if x.size else math.nan:6.3f} ms"
             )
         if subject == "node":
             print(f"    inside the node, ms (last 512 ticks): {lat['node_timing']}")

@@ -43,19 +43,23 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _common import (
+    CONFIG,
+    LAT_TICK_HZ,
+    LAT_Y,
+    TEMPERATURE_C,
+    bench_env,
+    lat_speed,
+    pct,
+    spawn,
+)
 
-REPO = Path(__file__).resolve().parents[1]
-CONFIG = REPO / "config"
 VEHICLE = CONFIG / "vehicles" / "finned_missile.yaml"
 T0 = 1000.0  # s, sim time of the first sample (parts 1 and 3)
-TEMPERATURE_C = 15.0
 RSS_MARGIN_MB = 5.0  # stated: RSS may grow at most this much from minute 10 to minute 60
 
 # Part 2: the latency flight (as bench/bench_node.py): speed hold / decelerate / hold / accelerate.
 BURST_INPUTS = ("pressure", "temperature", "altitude", "velocity")  # velocity last: it completes
-LAT_TICK_HZ = 50.0
-LAT_V0, LAT_DECEL, LAT_Y = 600.0, 100.0, 30000.0  # m/s, m/s^2, m
-LAT_PERIOD = 0.4  # s
 
 
 # ---------------------------------------------------------------------------- common
@@ -89,28 +93,11 @@ def soak_state(t: np.ndarray | float) -> dict[str, np.ndarray]:
     return {"V": V, "y": y, "rho": rho, "p": p, "T": thrust}
 
 
-def _pct(x: np.ndarray, q: float) -> float:
-    return float(np.percentile(x, q)) if x.size else math.nan
-
-
-def _env() -> dict[str, str]:
-    env = os.environ.copy()
-    env.setdefault("ROS_DOMAIN_ID", str(151 + os.getpid() % 80))
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="pitchstab_bench_rel_log_"))
-    return env
-
-
 def _node_cmd(files: list[Path], extra: tuple[str, ...] = ()) -> list[str]:
     cmd = [sys.executable, "-m", "pitchstab_ros.ros.node", "--ros-args"]
     for f in files:
         cmd += ["--params-file", str(f)]
     return cmd + list(extra)
-
-
-def _spawn(args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    f = open(log, "w")  # noqa: SIM115 - the child owns it
-    return subprocess.Popen(args, env=env, stdout=f, stderr=subprocess.STDOUT, cwd=REPO)
 
 
 def _stop(p: subprocess.Popen) -> int:
@@ -183,18 +170,6 @@ def core_soak(hours: float) -> None:
 
 
 # ---------------------------------------------------------------------------- part 2
-def _lat_speed(tau: float) -> float:
-    ph = tau % LAT_PERIOD
-    q = LAT_PERIOD / 4
-    if ph < q:
-        return LAT_V0
-    if ph < 2 * q:
-        return LAT_V0 - LAT_DECEL * (ph - q)
-    if ph < 3 * q:
-        return LAT_V0 - LAT_DECEL * q
-    return LAT_V0 - LAT_DECEL * q + LAT_DECEL * (ph - 3 * q)
-
-
 def role_burst_publisher(args) -> None:
     """Child: the 4 stamped inputs, nominal / burst / nominal, on absolute deadlines (wall-clock
     stamps on the round's grid); saves stamps, send times and the phase of every round."""
@@ -252,7 +227,7 @@ def role_burst_publisher(args) -> None:
             lateness[i] = now - due
             st_ns = wall0 + off
             sec, nsec = divmod(st_ns, 1_000_000_000)
-            msgs["velocity"].twist.linear.x = _lat_speed(off * 1e-9)
+            msgs["velocity"].twist.linear.x = lat_speed(off * 1e-9)
             for name in BURST_INPUTS:
                 m = msgs[name]
                 m.header.stamp.sec = sec
@@ -388,14 +363,14 @@ def burst(env: dict[str, str], tmp: Path, warm: float, dur: float, cool: float) 
         "      velocity: {type: geometry_msgs/msg/TwistStamped}\n"
         "      altitude: {type: geometry_msgs/msg/PointStamped}\n"
     )
-    node = _spawn(_node_cmd([CONFIG / "pitchstab.yaml", VEHICLE, params]), env, tmp / "burst.log")
+    node = spawn(_node_cmd([CONFIG / "pitchstab.yaml", VEHICLE, params]), env, tmp / "burst.log")
     w = Watcher("/pitchstab_monitor", node.pid)
     try:
         if not w.spin_until(lambda: any(e[0] == "w" for e in w.events), 60.0):
             raise SystemExit(f"node did not start:\n{(tmp / 'burst.log').read_text()}")
         w.spin(1.5)
         out = tmp / "burst_sends.npz"
-        pub = _spawn(
+        pub = spawn(
             [sys.executable, str(Path(__file__).resolve()), "--role", "burst_publisher",
              "--warm", str(warm), "--burst", str(dur), "--cool", str(cool), "--out", str(out)],
             env,
@@ -418,7 +393,7 @@ def burst(env: dict[str, str], tmp: Path, warm: float, dur: float, cool: float) 
         f"  offered: {int((phase == 0).sum())} rounds at 4 x 100 Hz, {int((phase == 1).sum())} "
         f"at 4 x 1 kHz ({4 * int((phase == 1).sum()) / dur:,.0f} msg/s), "
         f"{int((phase == 2).sum())} at 4 x 100 Hz; publisher p99 lateness "
-        f"{_pct(lateness[phase == 1] * 1e-6, 99):.3f} ms"
+        f"{pct(lateness[phase == 1] * 1e-6, 99):.3f} ms"
     )
     tot_s = tot_r = 0
     for n in BURST_INPUTS:
@@ -496,8 +471,8 @@ def burst(env: dict[str, str], tmp: Path, warm: float, dur: float, cool: float) 
             x = np.array(lat[(p, kind)])
             what = "level changes" if kind == "changes" else "every warning"
             print(
-                f"    {label:18s} {what:14s}: n={x.size:5d}  p50 {_pct(x, 50):7.3f}  "
-                f"p99 {_pct(x, 99):7.3f}  max {np.max(x) if x.size else math.nan:7.3f}"
+                f"    {label:18s} {what:14s}: n={x.size:5d}  p50 {pct(x, 50):7.3f}  "
+                f"p99 {pct(x, 99):7.3f}  max {np.max(x) if x.size else math.nan:7.3f}"
             )
     timing = {k: v for k, v in node_kv.items() if k.endswith(("median", "max"))}
     print(f"  inside the node (last 512 ticks), ms: {timing}")
@@ -520,7 +495,7 @@ def long_flight(env: dict[str, str], tmp: Path, hours: float, rate: float) -> No
     }
     params = tmp / "flight.yaml"
     params.write_text(json.dumps({"/**": {"ros__parameters": flat}}))  # JSON is YAML
-    node = _spawn(_node_cmd([CONFIG / "pitchstab.yaml", VEHICLE, params]), env, tmp / "fl.log")
+    node = spawn(_node_cmd([CONFIG / "pitchstab.yaml", VEHICLE, params]), env, tmp / "fl.log")
     w = Watcher("/pitchstab_monitor", node.pid, use_events=False)
     import rclpy  # noqa: F401 - initialised by Watcher
     from geometry_msgs.msg import PointStamped, TwistStamped
@@ -664,7 +639,7 @@ def main() -> None:
         role_burst_publisher(args)
         return
     hours = 0.2 if args.quick else args.hours
-    env = _env()
+    env = bench_env(151, "pitchstab_bench_rel_log_")
     os.environ.update(env)
     tmp = Path(tempfile.mkdtemp(prefix="pitchstab_bench_rel_"))
     started = time.monotonic()
