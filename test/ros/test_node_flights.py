@@ -492,7 +492,9 @@ def test_stale_when_an_input_stops(run):
     assert stale, f"no STALE after thrust stopped: {d.warning_events()[-5:]}"
     t_first, message = stale[0]
     assert "thrust" in message
-    assert t_first - t_stop <= 1.0 + 2.0 / TICK_HZ + 1e-6  # inputs.stale_timeout_s + 2 ticks
+    # inputs.stale_timeout_s (1 s) + the node's once-a-second stale check (Monitor.advance on the
+    # 1 Hz work of the node clock) + 2 ticks; measured 1.0-2.0 s.
+    assert t_first - t_stop <= 1.0 + 1.0 + 2.0 / TICK_HZ + 1e-6
     assert d.warnings[-1].level == DiagnosticStatus.STALE
     # Up to the stale timeout after the stop the flight was OK, on sim time (not wall time).
     ok = [(t, r) for t, lvl, r, _ in d.warning_events() if lvl == DiagnosticStatus.OK]
