@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from pitchstab_ros.physics import Vehicle, rate_derivative_to_L_over_V
+from pitchstab_ros.physics import VEHICLE_FIELDS, Vehicle, rate_derivative_to_L_over_V
 
 from .messages import INPUT_NAMES, INPUT_TYPES
 
@@ -631,17 +631,7 @@ def _build(v: dict[str, Any]) -> MonitorConfig:
 
 _NODE_KEYS = ("/**",)
 
-VEHICLE_KEYS: tuple[str, ...] = (
-    "vehicle.mass",
-    "vehicle.pitch_inertia",
-    "vehicle.reference_area",
-    "vehicle.reference_length",
-    "vehicle.CL_alpha",
-    "vehicle.CD",
-    "vehicle.Cm_alpha",
-    "vehicle.Cm_alphadot",
-    "vehicle.Cm_q",
-)
+VEHICLE_KEYS: tuple[str, ...] = tuple(f"vehicle.{k}" for k in VEHICLE_FIELDS)
 
 
 def check_vehicle_complete(values: Mapping[str, Any], where: str = "the parameters") -> None:

@@ -42,7 +42,7 @@ from .critical import (
     critical_altitude_descent,
     sonin_polynomial,
 )
-from .vehicle import RATE_REFERENCES, Vehicle, rate_derivative_to_L_over_V
+from .vehicle import RATE_REFERENCES, VEHICLE_FIELDS, Vehicle, rate_derivative_to_L_over_V
 from .wkb import envelope_rate, sonin_indicator, wkb_envelope
 
 __all__ = [
@@ -50,6 +50,7 @@ __all__ = [
     "J0_FIRST_ZERO_Y0",
     "RATE_REFERENCES",
     "R_AIR",
+    "VEHICLE_FIELDS",
     "Y_MAX_STANDARD",
     "Y_MIN_STANDARD",
     "Vehicle",

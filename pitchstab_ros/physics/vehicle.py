@@ -107,17 +107,20 @@ class Vehicle:
         ``rate_reference`` (default ``"L/V"``) says per which rate group Cm_q and Cm_alphadot are
         given; ``"c/2V"`` values are halved (EQUATIONS §12). ``name`` and unknown keys are ignored.
         """
-        missing = [f for f in _FIELDS if f not in params]
+        missing = [f for f in VEHICLE_FIELDS if f not in params]
         if missing:
-            raise ValueError(f"vehicle parameters missing {missing}; give all of {list(_FIELDS)}")
+            raise ValueError(
+                f"vehicle parameters missing {missing}; give all of {list(VEHICLE_FIELDS)}"
+            )
         conv = str(params.get("rate_reference", "L/V"))
-        values = {f: float(params[f]) for f in _FIELDS}
+        values = {f: float(params[f]) for f in VEHICLE_FIELDS}
         values["Cm_q"] = rate_derivative_to_L_over_V(values["Cm_q"], conv)
         values["Cm_alphadot"] = rate_derivative_to_L_over_V(values["Cm_alphadot"], conv)
         return cls(**values)
 
 
-_FIELDS = (
+# The physical keys of a vehicle file (config/vehicles/*.yaml, under ``vehicle.``): one home.
+VEHICLE_FIELDS: tuple[str, ...] = (
     "mass",
     "pitch_inertia",
     "reference_area",

@@ -39,7 +39,7 @@ from typing import Any
 import yaml
 
 from pitchstab_ros import paths
-from pitchstab_ros.physics.vehicle import Vehicle
+from pitchstab_ros.physics.vehicle import VEHICLE_FIELDS, Vehicle
 
 from .dynamics import (
     G0,
@@ -57,19 +57,7 @@ from .dynamics import (
 )
 from .sensors import SIGNALS, SampleStream, SensorSpec, sample_sensors
 
-VEHICLE_KEYS = (
-    "name",
-    "mass",
-    "pitch_inertia",
-    "reference_area",
-    "reference_length",
-    "CL_alpha",
-    "CD",
-    "Cm_alpha",
-    "Cm_alphadot",
-    "Cm_q",
-    "rate_reference",
-)
+VEHICLE_KEYS = ("name", *VEHICLE_FIELDS, "rate_reference")
 _TOP_KEYS = (
     "name",
     "description",
