@@ -10,7 +10,11 @@
   <maintainer email="pitchstab@example.com">pitchstab_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- ROS 2 packages the code imports (rclpy and the message packages of its topics), and the
+       message packages of the input types chosen by inputs.<name>.type (docs/interface.md). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -18,11 +22,17 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+
+  <!-- Python libraries by their rosdep keys. rosbags, mcap, mcap-ros2-support, zstandard, lz4
+       and rich (the bag format and the console) are installed by pip from setup.py's
+       install_requires: not all of them have rosdep keys. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-mpmath</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
+  <!-- Tests: pytest (with pytest-timeout, hypothesis and colcon from setup.py's [test] extra). -->
   <test_depend>python3-pytest</test_depend>
 
   <export>
