@@ -6,7 +6,7 @@
     encode/                                       monitor/, physics/, base
     bag/                                          base (a library: no core, no shell)
     shells: ros/, replay/, sim/                   the above, never one another
-    demo                                          anything (the application that composes them)
+    demo, _entry                                  anything (the applications that compose them)
 
 A module-level import cycle anywhere in the package fails too.
 """
@@ -33,7 +33,9 @@ ALLOWED: dict[str, frozenset[str]] = {
 SHELLS = ("ros", "replay", "sim")
 for _shell in SHELLS:
     ALLOWED[_shell] = frozenset({_shell, "encode", "monitor", "physics", "bag"}) | BASE
-ALLOWED["demo"] = frozenset(ALLOWED) | frozenset(SHELLS)
+# The applications that compose the shells: the demo, and the console scripts' launcher.
+for _app in ("demo", "_entry"):
+    ALLOWED[_app] = frozenset(ALLOWED) | frozenset(SHELLS) | {"demo", "_entry"}
 
 
 def _module_name(path: Path) -> str:
