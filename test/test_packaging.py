@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from test_launch_files import LAUNCH_FILES, launch_problems
 
 ROOT = Path(__file__).resolve().parent.parent
 EXEC_DEPENDS = {
@@ -71,5 +72,9 @@ def test_colcon_build_installs_ament_layout(tmp_path):
     assert (share / "config" / "pitchstab.yaml").is_file()
     assert any((share / "config" / "vehicles").glob("*.yaml"))
     assert any((share / "config" / "scenarios").glob("*.yaml"))
+    for name in LAUNCH_FILES:
+        assert (share / "launch" / name).is_file(), f"{name} not installed in share/pitchstab_ros"
+    # What ros2 launch would find: executables in lib/pitchstab_ros, files in the share.
+    assert launch_problems(share / "launch", share, scripts) == []
     marker = inst / "share" / "ament_index" / "resource_index" / "packages" / "pitchstab_ros"
     assert marker.is_file()
