@@ -72,6 +72,7 @@ def test_colcon_build_installs_ament_layout(tmp_path):
     assert (share / "config" / "pitchstab.yaml").is_file()
     assert any((share / "config" / "vehicles").glob("*.yaml"))
     assert any((share / "config" / "scenarios").glob("*.yaml"))
+    assert (share / "config" / "foxglove" / "pitchstab.json").is_file()
     for name in LAUNCH_FILES:
         assert (share / "launch" / name).is_file(), f"{name} not installed in share/pitchstab_ros"
     # What ros2 launch would find: executables in lib/pitchstab_ros, files in the share.
