@@ -3,8 +3,7 @@
 A real ``pitchstab_replay`` run writes an output bag; its messages are decoded with rosbags from
 the bag's own schemas (``AnyReader`` without a default typestore). Every message path of the
 layout is resolved against them by a small resolver of the Foxglove message-path subset the
-layout uses: ``/topic.field``, ``[N]``, ``[:]`` and ``{field=="value"}`` filters. A
-``builtin_interfaces`` Time or Duration is a value (seconds), as Foxglove plots it.
+layout uses: ``/topic.field``, ``[N]``, ``[:]`` and ``{field=="value"}`` filters.
 """
 
 from __future__ import annotations
@@ -38,7 +37,6 @@ MONITOR_TOPICS = (
     "/pitchstab_monitor/envelope",
     "/diagnostics",
 )
-TIME_TYPES = {"builtin_interfaces/msg/Time", "builtin_interfaces/msg/Duration"}
 
 
 # -- message paths -----------------------------------------------------------------------------
@@ -120,9 +118,7 @@ def resolve(path: str, message: Any) -> list[Any]:
 
 
 def _scalar(v: Any) -> Any:
-    """Time and Duration as seconds, numpy scalars as Python numbers; messages unchanged."""
-    if _type(v) in TIME_TYPES:
-        return v.sec + v.nanosec * 1e-9
+    """Numpy scalars as Python numbers; everything else unchanged."""
     if isinstance(v, np.generic):
         return v.item()
     return v
@@ -227,6 +223,13 @@ def _number(v: Any) -> bool:
     return False
 
 
+def default_params() -> dict:
+    """The node defaults of config/pitchstab.yaml (``ros__parameters``)."""
+    return yaml.safe_load((ROOT / "config" / "pitchstab.yaml").read_text())["/**"][
+        "ros__parameters"
+    ]
+
+
 @pytest.fixture(scope="module")
 def layout() -> dict:
     return json.loads(LAYOUT.read_text())
@@ -270,8 +273,8 @@ def test_resolver_picks_what_direct_access_gives(bag: Bag):
     )
     assert want and bag.values(path) == want
     env = [m for m in bag.messages["/pitchstab_monitor/envelope"] if m.points][-1]
-    t = resolve("/pitchstab_monitor/envelope.points[:].time_from_start", env)
-    assert t == [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in env.points]
+    alpha = resolve("/pitchstab_monitor/envelope.points[:].positions[0]", env)
+    assert alpha == [float(p.positions[0]) for p in env.points]
     assert resolve("/pitchstab_monitor/envelope.points[-1].positions[0]", env) == [
         float(env.points[-1].positions[0])
     ]
@@ -344,9 +347,7 @@ def test_array_indices_match_the_published_labels(layout: dict, bag: Bag):
 
 
 def test_reference_lines_are_the_parameter_defaults(layout: dict):
-    params = yaml.safe_load((ROOT / "config" / "pitchstab.yaml").read_text())["/**"][
-        "ros__parameters"
-    ]
+    params = default_params()
     seen = 0
     for config in layout["configById"].values():
         for p in config.get("paths", []):
@@ -373,10 +374,19 @@ def test_layout_shows_what_a_ground_engineer_follows(layout: dict, bag: Bag):
     assert {f"/pitchstab_monitor/forecast.data[{i}]" for i in range(3)} <= set(crit)
     finite = [v for v in bag.values("/pitchstab_monitor/forecast.data[0]") if math.isfinite(v)]
     assert finite, "the replayed flight has a critical altitude to show"
-    # The envelope against its time from start (both from the latest message).
+    # The envelope of the latest message over its points: x is the point index, as the points
+    # are time_from_start = i * horizon_s / (points - 1) (Foxglove's ROS 2 decoding gives a
+    # Duration as {sec, nanosec}, which its Plot does not take as an x value).
     env = cfg["Plot!envelope"]
-    assert env["xAxisVal"] == "currentCustom"
-    assert env["xAxisPath"]["value"].endswith("points[:].time_from_start")
+    assert env["xAxisVal"] == "index"
+    assert [p["value"] for p in env["paths"]] == [
+        "/pitchstab_monitor/envelope.points[:].positions[0]"
+    ]
+    forecast = default_params()["forecast"]
+    dt = forecast["horizon_s"] / (forecast["points"] - 1)
+    for m in bag.messages["/pitchstab_monitor/envelope"]:
+        t = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in m.points]
+        np.testing.assert_allclose(t, dt * np.arange(len(t)), rtol=0, atol=1e-9)
     # An input rate for every input status the node writes to /diagnostics.
     inputs = {
         s.name for m in bag.messages["/diagnostics"] for s in m.status if s.name.endswith(" input")
