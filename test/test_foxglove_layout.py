@@ -25,18 +25,12 @@ import yaml
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import MessageDefinitionFormat
 
+from pitchstab_ros.monitor.outputs import OUTPUT_TOPICS
 from pitchstab_ros.monitor.types import COEFFICIENT_LABELS, FORECAST_LABELS, Level
 
 ROOT = Path(__file__).resolve().parent.parent
 LAYOUT = ROOT / "config" / "foxglove" / "pitchstab.json"
 BAG = ROOT / "bags" / "reentry_probe"
-MONITOR_TOPICS = (
-    "/pitchstab_monitor/warning",
-    "/pitchstab_monitor/coefficients",
-    "/pitchstab_monitor/forecast",
-    "/pitchstab_monitor/envelope",
-    "/diagnostics",
-)
 
 
 # -- message paths -----------------------------------------------------------------------------
@@ -249,7 +243,7 @@ def bag(tmp_path_factory: pytest.TempPathFactory, layout: dict) -> Bag:
     )
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     topics = {parse_path(s)[0] for s in strings_in(layout["configById"]) if s.startswith("/")}
-    return read_bag(out, topics | set(MONITOR_TOPICS))
+    return read_bag(out, topics | {t.resolved for t in OUTPUT_TOPICS.values()})
 
 
 # -- tests of the resolver ---------------------------------------------------------------------
@@ -360,6 +354,8 @@ def test_reference_lines_are_the_parameter_defaults(layout: dict):
 
 def test_layout_shows_what_a_ground_engineer_follows(layout: dict, bag: Bag):
     cfg = layout["configById"]
+    topics = {parse_path(s)[0] for s in strings_in(cfg) if s.startswith("/")}
+    assert {t.resolved for t in OUTPUT_TOPICS.values()} <= topics, "an output topic not shown"
     # The warning state: one Indicator rule per level, with its name.
     rules = cfg["Indicator!warning-level"]["rules"]
     assert [(r["rawValue"], r["label"]) for r in rules] == [(str(int(lv)), lv.name) for lv in Level]
