@@ -23,6 +23,7 @@ import pytest
 import setuptools
 import yaml
 
+from pitchstab_ros.monitor.config import config_from_parameters, load_params_files
 from pitchstab_ros.sim.node import main as sim_main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -257,6 +258,20 @@ def test_monitor_launch_arguments():
     ]
     sim_time = [p.get("value") for p in node.findall("param") if p.get("name") == "use_sim_time"]
     assert sim_time == ["$(var use_sim_time)"]
+
+
+def test_monitor_parameters_load_for_every_vehicle_choice(share: Path):
+    """The params files the monitor gets, for the defaults and each vehicle, make a valid
+    configuration of that vehicle (the node's own loader and validation)."""
+    root = _root("monitor.launch.xml")
+    (node,) = root.findall("node")
+    sets = argument_sets(declared_args(root), share)
+    assert {v["vehicle"] for v in sets} == set(declared_args(root)["vehicle"].choices)
+    for values in sets:
+        files = [evaluate(p.get("from", ""), values, share) for p in node.findall("param")]
+        config = config_from_parameters(load_params_files([f for f in files if f]))
+        assert config.vehicle_name == values["vehicle"], files
+        assert values["use_sim_time"] in ("true", "false")
 
 
 def test_choices_are_the_shipped_vehicles_and_scenarios():
