@@ -1,21 +1,13 @@
 """The stateful monitor (pure: imports physics only; never rclpy, mcap or rosbags).
 
-Samples in (:class:`Sample`), an :class:`Assessment` per forecast tick out; the parameter table
-(:mod:`.config`), message -> sample mapping (:mod:`.messages`) and assessment -> message fields
-(:mod:`.outputs`) shared by the node, the replay and the simulator.
+Samples in (:class:`Sample`), an :class:`Assessment` per forecast tick out (the engine
+:mod:`.monitor` and its parts). Shared by the node, the replay and the simulator: the parameter
+table (:mod:`.parameters`), validated into :class:`MonitorConfig` (:mod:`.config`) and read from
+params files (:mod:`.params_file`); message -> sample mapping (:mod:`.messages`); assessment ->
+message fields (:mod:`.outputs`).
 """
 
-from .config import (
-    PARAMETERS,
-    PARAMETERS_BY_NAME,
-    VEHICLE_KEYS,
-    ConfigError,
-    MonitorConfig,
-    ParameterSpec,
-    check_vehicle_complete,
-    config_from_parameters,
-    load_params_files,
-)
+from .config import MonitorConfig, config_from_parameters
 from .messages import (
     INPUT_NAMES,
     INPUT_SIGNAL,
@@ -36,6 +28,8 @@ from .outputs import (
     multiarray_fields,
     warning_status,
 )
+from .parameters import PARAMETERS, PARAMETERS_BY_NAME, ConfigError, ParameterSpec
+from .params_file import VEHICLE_KEYS, check_vehicle_complete, load_params_files
 from .types import (
     COEFFICIENT_LABELS,
     FORECAST_LABELS,

@@ -41,7 +41,7 @@ def envelope_peaks(t: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, np.nda
 
     One peak per half cycle: the largest ``|alpha|`` between two successive sign changes. These
     are the points where the Sonin-Polya function f = alpha^2 + alpha'^2/c equals alpha^2
-    (EQUATIONS §5).
+    (docs/equations.md §5).
     """
     t, a = _finite(t, alpha)
     if t.size < 3:

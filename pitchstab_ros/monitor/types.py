@@ -54,7 +54,7 @@ class Sample:
     value: float
 
 
-# Contract for ground tools: add at the end, never rename or reorder (DESIGN.md).
+# Contract for ground tools: add at the end, never rename or reorder (docs/interface.md).
 COEFFICIENT_LABELS: tuple[str, ...] = (
     "b",
     "c",

@@ -59,6 +59,33 @@ def test_table_has_the_contract_names_with_descriptions_and_units():
     assert PARAMETERS_BY_NAME["warnings.marginal_damping_ratio"].default == 0.05
 
 
+def test_every_parameter_with_a_field_becomes_a_monitor_config_attribute():
+    """One edit adds a parameter: its MonitorConfig attribute comes from the table."""
+    cfg = MonitorConfig.defaults()
+    fields = [p for p in PARAMETERS if p.field is not None]
+    assert len({p.field for p in fields}) == len(fields)
+    for p in fields:
+        want = None if p.auto_or_number and p.default == "auto" else p.default
+        assert getattr(cfg, p.field) == want, p.name
+    # A changed value reaches its attribute, with the type of its kind.
+    for p in fields:
+        if p.kind == "double" and not p.auto_or_number:
+            lo = p.min if p.min is not None else 0.0
+            hi = p.max if p.max is not None else lo + 2.0
+            v = 0.5 * (lo + hi) if hi - lo < 1e6 else lo + 1.0
+            try:
+                got = config_from_parameters({p.name: v})
+            except ConfigError:  # a cross-field rule (e.g. error_ratio >= warn_ratio)
+                continue
+            assert getattr(got, p.field) == v and isinstance(getattr(got, p.field), float)
+    # The parameters without an attribute of their own go into vehicle and input_types.
+    others = {p.name for p in PARAMETERS if p.field is None}
+    assert others == {
+        *(k for k in PARAMETERS_BY_NAME if k.startswith("vehicle.") and k != "vehicle.name"),
+        *(f"inputs.{n}.type" for n in INPUT_NAMES),
+    }
+
+
 def test_defaults_and_values_roundtrip():
     cfg = MonitorConfig.defaults()
     vals = cfg.values
@@ -126,7 +153,7 @@ def test_rate_reference_converts_to_L_over_V():
     cfg = config_from_parameters(
         {"vehicle.Cm_q": -40.0, "vehicle.Cm_alphadot": -8.0, "vehicle.rate_reference": "c/2V"}
     )
-    assert cfg.vehicle.Cm_q == -20.0 and cfg.vehicle.Cm_alphadot == -4.0  # EQUATIONS §12
+    assert cfg.vehicle.Cm_q == -20.0 and cfg.vehicle.Cm_alphadot == -4.0  # docs/equations.md §12
     assert cfg.values["vehicle.Cm_q"] == -40.0  # the parameter keeps what was given
 
 

@@ -6,7 +6,7 @@ configurations with NaN, ±inf, ±0, negatives, absurd values (beyond the docume
 :data:`~pitchstab_ros.monitor.BOUNDS`), subnormals, duplicate, out-of-order and backward-jumping
 stamps (sim resets), bad stamps, gaps, rates from 0.1 Hz to 2 kHz per input, inputs missing
 entirely, arrival order different from stamp order, and clock calls (``advance``) with odd
-values. Every assessment is checked against DESIGN.md's definitions (not against the code):
+values. Every assessment is checked against docs/interface.md's definitions (not against the code):
 
 - level one of the four, reason one of :data:`REASONS`, and the reason's documented level;
 - no ±inf anywhere: coefficient_vector, forecast_vector, envelope, envelope_time, every float;
@@ -315,7 +315,7 @@ def _close(a: float, b: float, rel: float = 1e-9) -> bool:
 
 
 def check_assessment(a: Assessment, cfg) -> None:
-    """DESIGN.md's rules for one published assessment (see the module docstring)."""
+    """docs/interface.md's rules for one published assessment (see the module docstring)."""
     assert isinstance(a, Assessment)
     assert a.level in (Level.OK, Level.WARN, Level.ERROR, Level.STALE), a.level
     assert a.reason in REASONS, a.reason

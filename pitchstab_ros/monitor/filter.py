@@ -1,0 +1,107 @@
+"""The local least-squares filter: value, rate and second derivative of each input at a tick.
+
+Filter (documented lag)
+    Each input is fitted at t_k by a local polynomial (degree ``inputs.filter_degree``, 2 by
+    default) in least squares over the samples stamped in [t_k − W, t_k], W =
+    ``inputs.filter_window_s`` (extended back to the last degree + 2 samples, at most 5 W, when
+    the window holds fewer), and evaluated at t_k: value, rate and second derivative. This is a
+    causal Savitzky-Golay filter on irregular stamps. With degree 2 it has no lag and no bias on
+    signals up to quadratic in time; a third derivative j of the signal leaves errors of
+    −j W³/120 on the value and −j W²/10 on the rate (uniform samples). With degree 1 the rate is
+    the mean slope over the window, i.e. the rate W/2 ago (a lag of W/2), and the value is off by
+    −ẍ W²/12. Noise: the rate variance is σ² times the (2,2) element of the inverse normal matrix
+    of the window's stamps, about 192 σ²/(N W²) for N uniform samples (tested against that
+    prediction). Density and pressure are fitted in the log (exact for an exponential atmosphere
+    at a constant climb rate); velocity, altitude, temperature and thrust linearly.
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_left, bisect_right
+from collections.abc import Sequence
+
+import numpy as np
+
+from .channel import Channel
+
+__all__ = ["Fit", "solve_fit", "window_fits"]
+
+# A fit at the tick: (value, first and second time derivative, samples used, their span s).
+Fit = tuple[float, float, float, int, float]
+
+
+def solve_fit(S: Sequence[float], n: int, deg: int, invW: float) -> tuple[float, float, float]:
+    """Least squares x ≈ a0 + a1 s + a2 s² from the moment sums; returns (x, x', x'') in time.
+
+    ``S`` = (Σs, Σs², Σs³, Σs⁴, Σx, Σxs, Σxs²) over the ``n`` samples, s = (t − t_k)/W;
+    ``invW`` = 1/W (1/s). A singular system falls back to a lower degree.
+    """
+    S1, S2, S3, S4, B0, B1, B2 = S
+    S0 = float(n)
+    if deg >= 2:
+        # 3x3 normal equations by Cramer's rule (well conditioned: s in [-5, 0]).
+        m00, m01, m02, m11, m12, m22 = S0, S1, S2, S2, S3, S4
+        c00 = m11 * m22 - m12 * m12
+        c01 = m02 * m12 - m01 * m22
+        c02 = m01 * m12 - m02 * m11
+        det = m00 * c00 + m01 * c01 + m02 * c02
+        if abs(det) > 1e-9 * abs(S0 * S2 * S4):
+            c11 = m00 * m22 - m02 * m02
+            c12 = m01 * m02 - m00 * m12
+            c22 = m00 * m11 - m01 * m01
+            a0 = (c00 * B0 + c01 * B1 + c02 * B2) / det
+            a1 = (c01 * B0 + c11 * B1 + c12 * B2) / det
+            a2 = (c02 * B0 + c12 * B1 + c22 * B2) / det
+            return a0, a1 * invW, 2.0 * a2 * invW * invW
+        deg = 1
+    if deg == 1:
+        det = S0 * S2 - S1 * S1
+        if abs(det) > 1e-9 * abs(S0 * S2):
+            a0 = (S2 * B0 - S1 * B1) / det
+            a1 = (S0 * B1 - S1 * B0) / det
+            return a0, a1 * invW, 0.0
+    return B0 / S0, 0.0, 0.0
+
+
+def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> dict[str, Fit]:
+    """The local polynomial of every channel at ``tk`` (s) over the window ``W`` (s), degree
+    ``deg``: one numpy pass for all."""
+    invW = 1.0 / W
+    nmin = deg + 2
+    fits: dict[str, Fit] = {}
+    seg_t, seg_x, seg_ch, starts = [], [], [], []
+    pos = 0
+    for ch in channels:
+        ts = ch.ts
+        hi = bisect_right(ts, tk)
+        lo = bisect_left(ts, tk - W, 0, hi)
+        if hi - lo < nmin:
+            lo = max(bisect_left(ts, tk - 5.0 * W, 0, hi), hi - nmin, 0)
+        n = hi - lo
+        if n == 0:
+            # Nothing within 5 W (a sparse input): hold its last value.
+            fits[ch.name] = (float(ch.xb[hi - 1]), 0.0, 0.0, 1, 0.0)
+            continue
+        seg_t.append(ch.tb[lo:hi])
+        seg_x.append(ch.xb[lo:hi])
+        seg_ch.append((ch, n, ts[hi - 1] - ts[lo]))
+        starts.append(pos)
+        pos += n
+    if seg_ch:
+        M = np.empty((7, pos))
+        s = M[0]
+        np.concatenate(seg_t, out=s)
+        s -= tk
+        s *= invW
+        xx = M[4]
+        np.concatenate(seg_x, out=xx)
+        np.multiply(s, s, out=M[1])
+        np.multiply(M[1], s, out=M[2])
+        np.multiply(M[1], M[1], out=M[3])
+        np.multiply(xx, s, out=M[5])
+        np.multiply(xx, M[1], out=M[6])
+        sums = np.add.reduceat(M, starts, axis=1).T.tolist()
+        for (ch, n, span), S in zip(seg_ch, sums, strict=True):
+            x, xd, xdd = solve_fit(S, n, min(deg, n - 1), invW)
+            fits[ch.name] = (x, xd, xdd, n, span)
+    return fits

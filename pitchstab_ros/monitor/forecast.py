@@ -1,0 +1,219 @@
+"""The envelope forecast over the horizon: three closed forms and the general WKB envelope.
+
+Envelope forecast over ``forecast.horizon_s`` at ``forecast.points`` points (relative to now = 1,
+or in rad times the measured alpha amplitude)
+    coasting: the WKB envelope of Eq 10 in closed form, exp(k1 e^{−Y}) Q^{−1/4}, along Y(t) of the
+    gravity-free coasting path (ln V linear in μ, Eq 9), held where z = 2√((k1+k2)e^{−Y}) < 1.5 (it
+    fails near the ascent critical altitude: above it α stops oscillating); constant acceleration:
+    Eq 29 × the Coulomb amplitude A(p)/A(λ0) (A ≈ (1 − 2η0/p)^{−1/4}), u = 1 + A t/V (>= 0.05);
+    constant speed (|A| H < 1e-3 V): Eq 30; general: the Liouville (or simple, where Ω² <= 0)
+    WKB envelope of b(t), c(t) along the extrapolated trajectory (V linear, >= 0.1 V; ln ρ
+    linear; T linear, >= 0), NaN from the first point where c <= 0. A descending path is held at
+    y = 0 (the ground) and the relative envelope is capped at e^690 (finite).
+
+Every function here is pure: the vehicle constants, the filtered state and the time grid in, the
+natural log of the relative envelope out.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pitchstab_ros.physics import kernels as K  # noqa: N812
+
+from .estimate import State
+from .types import Regime
+
+__all__ = [
+    "LN_ENV_MAX",
+    "ForecastGrid",
+    "coasting_critical",
+    "envelope_coasting",
+    "envelope_constant_acceleration",
+    "envelope_general",
+]
+
+_INF = math.inf
+_NAN = math.nan
+_Z_MIN = 1.5  # WKB of Eq 10 held below this z
+_U_MIN = 0.05  # constant-acceleration forecast: V never below 5 % of now
+_V_MIN_FRACTION = 0.1  # general forecast: V never below 10 % of now
+LN_ENV_MAX = 690.0  # the envelope ratio is capped at e^690 (~1e300): finite
+
+
+class ForecastGrid:
+    """The forecast's time grid: ``tau`` (s from now, read-only), ``unit`` (0..1), and the
+    point ``i_lead`` at the scoring lead ``lead`` = min(horizon, 1 s)."""
+
+    __slots__ = ("horizon_s", "i_lead", "lead", "tau", "unit")
+
+    def __init__(self, horizon_s: float, points: int) -> None:
+        tau = np.linspace(0.0, horizon_s, points)
+        tau.flags.writeable = False
+        self.horizon_s = horizon_s
+        self.tau = tau
+        self.unit = np.linspace(0.0, 1.0, points)
+        lead = min(horizon_s, 1.0)
+        self.i_lead = round(lead / horizon_s * (points - 1))
+        self.lead = float(tau[self.i_lead])
+
+
+def coasting_critical(
+    regime: Regime, vk: K.VehicleConstants, st: State, rho0: float, beta: float, gamma0: float
+) -> tuple[float, float, float, float, float, float, float]:
+    """(k1, k2, k3, y_exact, y_paper, y_allen, t_crit) of a coasting regime (Eqs 11-18): the
+    critical altitudes (m, NaN where none) and the time to reach the exact one at the present
+    climb or sink rate (s, NaN when it is behind)."""
+    k1, k2, k3, _delta0 = K.coasting_constants(vk, rho0, beta, gamma0)
+    t_crit = _NAN
+    if regime is Regime.COASTING_ASCENT:
+        ye = K.critical_altitude_ascent(k1, k2, beta, "exact")
+        yp = K.critical_altitude_ascent(k1, k2, beta, "paper")
+        ya = None
+        if ye is not None and ye > st.y and st.y_d > 0.0:
+            t_crit = (ye - st.y) / st.y_d
+    else:
+        ye = K.critical_altitude_descent(k1, k2, k3, beta, "exact")
+        yp = K.critical_altitude_descent(k1, k2, k3, beta, "eq18")
+        ya = K.critical_altitude_descent(k1, k2, k3, beta, "allen")
+        if ye is not None and ye < st.y and st.y_d < 0.0:
+            t_crit = (st.y - ye) / -st.y_d
+    if not math.isfinite(t_crit):
+        t_crit = _NAN
+    y_ex = _NAN if ye is None else ye
+    y_paper = _NAN if yp is None else yp
+    y_allen = _NAN if ya is None else ya
+    return k1, k2, k3, y_ex, y_paper, y_allen, t_crit
+
+
+def envelope_coasting(
+    vk: K.VehicleConstants,
+    grid: ForecastGrid,
+    st: State,
+    gamma0: float,
+    beta: float,
+    rho0: float,
+    k: tuple[float, float, float],
+) -> np.ndarray:
+    """ln of the relative envelope along the coasting path (Eq 10 WKB), k = (k1, k2, k3)."""
+    k1, k2, k3 = k
+    tau = grid.tau
+    sin_g = math.sin(gamma0)
+    dY_total = beta * st.V * sin_g * grid.horizon_s  # Eq 9, dY/dt = βV sin γ0
+    if not (abs(dY_total) > 1e-12):
+        return np.zeros(tau.shape)
+    # Y grid over the horizon (|ΔY| <= β|ẏ|H: V only falls when coasting), e = e^{−ΔY}.
+    e = np.exp(grid.unit * -dY_total)
+    # Gravity-free coasting (§3): d ln V/dY = −μ C_D/(βL sin γ0), μ = μ_now e^{−ΔY}, so
+    # ln V = ln V_now + κ(e − 1), κ = C_D μ_now/(βL sin γ0); dt/dY = 1/(βV sin γ0) > 0.
+    kappa = vk.CD * st.rho * vk.mu_per_rho / (beta * vk.L * sin_g)
+    dtdY = np.exp(e * -kappa) * (math.exp(kappa) / (beta * sin_g * st.V))
+    t_of = np.empty(e.shape)
+    t_of[0] = 0.0
+    np.cumsum(dtdY[1:] + dtdY[:-1], out=t_of[1:])
+    t_of *= 0.5 * dY_total / (e.size - 1)
+    x = np.interp(tau, t_of, e)
+    x_now = st.rho / rho0
+    x *= x_now  # e^{−Y} along the path in time
+    if dY_total < 0.0:
+        np.minimum(x, max(1.0, x_now), out=x)  # the path ends at y = 0 (ground): held there
+    s = k1 + k2
+    x_min = _Z_MIN * _Z_MIN / (4.0 * s) if s > 0.0 else _INF  # z >= _Z_MIN
+    lnE, Q = K.coasting_log_envelope(x, k1, k2, k3)
+    if float(Q.min()) > 0.0 and float(x.min()) >= x_min:
+        lnE -= lnE[0]
+        return lnE
+    valid = (Q > 0.0) & (x >= x_min)
+    if not valid.any():
+        return np.zeros(tau.shape)
+    # Hold the last valid value where WKB fails (near/above the ascent critical altitude);
+    # before the first valid point (entering from above) hold 1.
+    idx = np.where(valid, np.arange(valid.size), -1)
+    np.maximum.accumulate(idx, out=idx)
+    ref = lnE[int(np.argmax(valid))]
+    return np.where(idx >= 0, lnE[np.maximum(idx, 0)] - ref, 0.0)
+
+
+def envelope_constant_acceleration(
+    vk: K.VehicleConstants, grid: ForecastGrid, st: State
+) -> np.ndarray | None:
+    """ln of the relative envelope at constant acceleration (Eq 29 × A(p)) or speed (Eq 30);
+    None where those forms do not exist."""
+    V, A, H = st.V, st.V_d, grid.horizon_s
+    tau = grid.tau
+    if abs(A) * H < 1e-3 * V:
+        b1, c1 = K.constant_velocity_coefficients(vk, V, st.rho)
+        if not c1 > 0.25 * b1 * b1:
+            return None  # overdamped or statically unstable: general WKB
+        return K.log_envelope_constant_velocity(tau, b1)
+    b0, _c0, _e0, lambda0, eta0 = K.constant_acceleration_parameters(vk, V, st.rho, A)
+    if lambda0 is None or eta0 is None:
+        return None
+    u = np.maximum(1.0 + (A / V) * tau, _U_MIN)
+    amp = K.coulomb_amplitude_wkb(eta0, lambda0 * u * u)
+    if not np.all(np.isfinite(amp)):
+        return None
+    return K.log_envelope_constant_acceleration(u, b0) + np.log(amp / amp[0])  # Eq 29 × A(p)
+
+
+def envelope_general(
+    vk: K.VehicleConstants, grid: ForecastGrid, st: State, rho0: float
+) -> tuple[np.ndarray, float]:
+    """ln of the relative WKB envelope along the extrapolated trajectory; NaN from where
+    c <= 0, whose time (s, or NaN) is returned too."""
+    tau = grid.tau
+    full = tau.shape
+    V, Vd = st.V, st.V_d
+    Vmin = _V_MIN_FRACTION * V
+    V_t = V + Vd * tau
+    Vd_t: float | np.ndarray = Vd
+    if V + Vd * tau[-1] < Vmin:  # decelerating to (almost) a stop within the horizon
+        clampV = V_t < Vmin
+        Vd_t = np.where(clampV, 0.0, Vd)
+        V_t = np.where(clampV, Vmin, V_t)
+    r_t = st.rho * np.exp(st.l1 * tau)
+    rd_t = st.l1 * r_t
+    rho_ground = max(rho0, st.rho)  # the path ends at y = 0 (ground): density held there
+    if st.l1 > 0.0 and float(r_t[-1]) > rho_ground:
+        ground = r_t > rho_ground
+        r_t[ground] = rho_ground
+        rd_t[ground] = 0.0
+    T, Td = st.T, st.T_d
+    T_t: float | np.ndarray = T
+    Td_t: float | np.ndarray = Td if T > 0.0 else 0.0
+    if T > 0.0 and Td != 0.0:
+        T_t = T + Td * tau
+        if T + Td * tau[-1] < 0.0:  # thrust running out within the horizon
+            clampT = T_t < 0.0
+            T_t = np.where(clampT, 0.0, T_t)
+            Td_t = np.where(clampT, 0.0, Td)
+    b_t = K.b_coefficient(vk, V_t, r_t, T_t)  # Eq 5
+    c_t = K.c_coefficient(vk, V_t, r_t, T_t, Vd_t, rd_t, Td_t)  # Eq 6
+    n = tau.size
+    t_unstable = _NAN
+    if not float(c_t.min()) > 0.0:
+        n = int(np.argmax(~(c_t > 0.0)))
+        t_unstable = float(tau[n])
+        tau, b_t, c_t = tau[:n], b_t[:n], c_t[:n]
+        if n < 2:
+            out = np.full(full, np.nan)
+            out[:n] = 0.0
+            return out, t_unstable
+    # Liouville Ω² = c − b²/4 − ḃ/2 (§7), ḃ by differences on the uniform grid.
+    dt = float(tau[1] - tau[0])
+    b_dot = np.empty(n)
+    np.subtract(b_t[2:], b_t[:-2], out=b_dot[1:-1])
+    b_dot[1:-1] *= 0.5 / dt
+    b_dot[0] = (b_t[1] - b_t[0]) / dt
+    b_dot[-1] = (b_t[-1] - b_t[-2]) / dt
+    om2 = K.liouville_omega2(b_t, c_t, b_dot)
+    if not float(om2.min()) > 0.0:
+        om2 = c_t  # overdamped somewhere: the simple form
+    ln_env = K.wkb_log_envelope(tau, b_t, om2, dt)
+    if n < full[0]:
+        out = np.full(full, np.nan)
+        out[:n] = ln_env
+        return out, t_unstable
+    return ln_env, t_unstable
