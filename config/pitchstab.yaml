@@ -81,6 +81,10 @@
       # the envelope-growth condition (c_dot + 2bc < 0) must hold this long before ERROR, and be
       # clear this long before it is released, s
       debounce_s: 0.5
+      # a level comes down only after its cause has been clear, by a margin (ratios /
+      # regime.hysteresis, damping + (hysteresis - 1) * warn_damping_ratio), for this long; a raise
+      # is immediate; 0: no hysteresis, s
+      hold_s: 2.0
     inputs:
       # a required input older than this makes the level STALE, s (> 0)
       stale_timeout_s: 1.0

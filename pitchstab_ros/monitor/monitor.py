@@ -54,7 +54,7 @@ from .regime import RegimeTracker
 from .score import ForecastScore, alpha_amplitude
 from .ticks import MAX_PENDING_TICKS
 from .types import Assessment, Level, Regime, Sample, Signal
-from .verdict import REASONS, Conditions, GrowthDebounce, verdict
+from .verdict import REASONS, Conditions, GrowthDebounce, LevelHold
 
 __all__ = [
     "BOUNDS",
@@ -174,6 +174,7 @@ class Monitor:
         self._reset_t = -_INF
         self._regime = RegimeTracker()
         self._growth = GrowthDebounce()
+        self._hold = LevelHold()
         self._gamma = GammaFilter()
         self._atmos = AtmosphereFit()
         self._score = ForecastScore()
@@ -344,6 +345,8 @@ class Monitor:
                     f"Internal error of the monitor ({type(exc).__name__}: {exc}); "
                     "pitch stability not assessed.",
                 )
+        if a.level is Level.STALE:
+            self._hold.clear()  # not assessed: the held level is forgotten
         self.latest = a
         return a
 
@@ -468,8 +471,10 @@ class Monitor:
             envelope.flags.writeable = False
             env_time = self._grid.tau
         growing = self._growth.update(tk, c > 0.0 and sonin < 0.0, cfg.debounce_s)
-        level, reason, message = verdict(
-            cfg, Conditions(regime, st.y, growing, c, r, zeta_eff, ratio, y_ex, t_crit, t_unstable)
+        level, reason, message, held = self._hold.update(
+            tk,
+            cfg,
+            Conditions(regime, st.y, growing, c, r, zeta_eff, ratio, y_ex, t_crit, t_unstable),
         )
         return _assessment(
             t=tk,
@@ -510,4 +515,5 @@ class Monitor:
             alpha_amplitude=amp,
             forecast_score=self._score.score,
             forecast_scored=self._score.scored,
+            level_held=held,
         )

@@ -352,6 +352,16 @@ _WARNINGS = (
         min=0.0,
         max=600.0,
     ),
+    _p(
+        "warnings.hold_s",
+        2.0,
+        "a level comes down only after its cause has been clear, by a margin (ratios / "
+        "regime.hysteresis, damping + (hysteresis - 1) * warn_damping_ratio), for this long; a "
+        "raise is immediate; 0: no hysteresis, s",
+        "s",
+        min=0.0,
+        max=600.0,
+    ),
 )
 
 _INPUTS_GENERAL = (

@@ -135,6 +135,10 @@ class Assessment:
     # at a lead of min(horizon, 1 s); NaN until a forecast has matured. Count of scored forecasts.
     forecast_score: float = _NAN
     forecast_scored: int = 0
+    # True when the level is kept above what this tick's conditions set by the hysteresis of
+    # warnings.hold_s (its cause cleared less than hold_s ago, or not by its margin); the reason
+    # and message are then those of the last tick that set the level.
+    level_held: bool = False
 
     def coefficient_vector(self) -> list[float]:
         """Values in :data:`COEFFICIENT_LABELS` order."""

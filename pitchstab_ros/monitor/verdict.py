@@ -203,15 +203,15 @@ class LevelHold:
         self.shown = None
         self.clear_since = None
 
-    def update(self, tk: float, cfg: MonitorConfig, x: Conditions) -> Verdict:
-        """The verdict shown at tick ``tk`` (s)."""
+    def update(self, tk: float, cfg: MonitorConfig, x: Conditions) -> tuple[Level, str, str, bool]:
+        """The verdict shown at tick ``tk`` (s), and whether it is held above this tick's own."""
         now = verdict(cfg, x)
         hold_s = cfg.hold_s
         shown = self.shown
         if hold_s <= 0.0 or shown is None or now[0] >= shown[0]:
             self.shown = now
             self.clear_since = None
-            return now
+            return (*now, False)
         h = cfg.hysteresis
         margin = _Margin(h, (h - 1.0) * cfg.warn_damping_ratio)
         holding = [lv for lv, _r, test in _RULES if lv > now[0] and test(x, cfg, margin)]
@@ -225,10 +225,15 @@ class LevelHold:
             below = max(holding, default=now[0])
             if below <= now[0]:
                 self.shown = now
-                return now
+                return (*now, False)
             self.shown = (below, *self._last_of(below, x, cfg, margin))
         level, reason, message = self.shown
-        return level, reason, f"{message} (held at {level.name} for warnings.hold_s = {hold_s:g} s)"
+        return (
+            level,
+            reason,
+            f"{message} (Held at {level.name}: warnings.hold_s {hold_s:g} s.)",
+            True,
+        )
 
     @staticmethod
     def _last_of(

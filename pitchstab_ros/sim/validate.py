@@ -38,10 +38,11 @@ Y0 zero of Eq 17), compared with the true altitude at ``truth_t``.
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -59,6 +60,7 @@ from pitchstab_ros.monitor import (
     load_params_files,
 )
 from pitchstab_ros.monitor.truth import TRUTH_EVENTS, classify_truth
+from pitchstab_ros.yamlfile import read_yaml
 
 from .analysis import FlightSummary, summarize
 from .scenario import Scenario, load_scenario, scenario_names
@@ -123,6 +125,7 @@ class ValidationResult:
     warn_ticks: int
     error_ticks: int
     error_ticks_after_warmup: int  # ticks from the first assessed one to the first ERROR; -1: none
+    level_changes: int  # ticks whose level differs from the tick before, from the first assessed
     verdicts: dict[str, int] = field(default_factory=dict)  # "LEVEL reason" -> ticks
     summary: FlightSummary | None = field(default=None, repr=False, compare=False)
     assessments: tuple[Assessment, ...] = field(default=(), repr=False, compare=False)
@@ -142,18 +145,17 @@ class ValidationResult:
         """Forecast made when the event happened minus its true altitude, m."""
         return self.forecast_at_truth - self.truth_altitude
 
-    @property
-    def any_error(self) -> bool:
-        return self.error_ticks > 0
 
-
-def monitor_config_for(scenario: Scenario) -> MonitorConfig:
+def monitor_config_for(
+    scenario: Scenario, overrides: Mapping[str, Any] | None = None
+) -> MonitorConfig:
     """The monitor's configuration for ``scenario``: ``config/pitchstab.yaml`` then its vehicle
-    file (what the node and the replay load); an inline vehicle is given as the same values."""
+    file (what the node and the replay load); an inline vehicle is given as the same values.
+    ``overrides`` (flat parameter names) are applied last."""
     base = paths.config_file("pitchstab.yaml")
     vehicle: Any = None
     if scenario.source is not None:
-        data = yaml.safe_load(Path(scenario.source).read_text())
+        data = read_yaml(scenario.source, "scenario file")
         vehicle = data.get("vehicle") if isinstance(data, dict) else None
     if isinstance(vehicle, str):
         values = load_params_files([base, paths.vehicle_file(vehicle)])
@@ -175,6 +177,7 @@ def monitor_config_for(scenario: Scenario) -> MonitorConfig:
                 "vehicle.rate_reference": "L/V",  # Vehicle holds qL/V derivatives
             }
         )
+    values.update(overrides or {})
     return config_from_parameters(values)
 
 
@@ -188,7 +191,11 @@ def _span(values: list[float]) -> tuple[float, float]:
 
 
 def validate_scenario(
-    name: str | Path, seed: int | None = None, *, keep_assessments: bool = False
+    name: str | Path,
+    seed: int | None = None,
+    *,
+    keep_assessments: bool = False,
+    overrides: Mapping[str, Any] | None = None,
 ) -> ValidationResult:
     """Fly scenario ``name`` (a shipped name or a scenario file), feed its noisy sensor samples
     to the monitor in time order and score the verdicts against the true α.
@@ -201,6 +208,9 @@ def validate_scenario(
         Sensor-noise seed (default: the scenario's own, as in its bag).
     keep_assessments : bool
         Keep every assessment in the result (``assessments``), e.g. to plot.
+    overrides : Mapping, optional
+        Monitor parameters (flat names) over the node's configuration, e.g.
+        ``{"warnings.hold_s": 0.0}``.
 
     Returns
     -------
@@ -210,7 +220,7 @@ def validate_scenario(
     seed = sc.seed if seed is None else int(seed)
     traj = sc.simulate()
     streams = sample_sensors(traj, sc.sensors, seed)
-    monitor = Monitor(monitor_config_for(sc))
+    monitor = Monitor(monitor_config_for(sc, overrides))
     out: list[Assessment] = []
     for s in monitor_samples(streams):
         out.extend(monitor.push(s))
@@ -243,6 +253,8 @@ def validate_scenario(
     if err is not None and assessed:
         err_after = sum(1 for a in assessed if a.t < err.t)
     verdicts = Counter(f"{a.level.name} {a.reason}" for a in out)
+    since = out[out.index(assessed[0]) :] if assessed else []
+    changes = sum(1 for p, a in itertools.pairwise(since) if a.level != p.level)
     a_min, a_max = _span(approach)
     f_min, f_max = _span(crit)
     return ValidationResult(
@@ -279,6 +291,7 @@ def validate_scenario(
         warn_ticks=sum(1 for a in out if a.level == Level.WARN),
         error_ticks=sum(1 for a in out if a.level == Level.ERROR),
         error_ticks_after_warmup=err_after,
+        level_changes=changes,
         verdicts=dict(verdicts),
         summary=fs,
         assessments=tuple(out) if keep_assessments else (),
@@ -334,6 +347,7 @@ _COLUMNS = (
         lambda r: str(r.error_ticks_after_warmup) if r.error_ticks_after_warmup >= 0 else "-",
     ),
     ("WARN/ERROR", "ticks", lambda r: f"{r.warn_ticks}/{r.error_ticks} of {r.ticks}"),
+    ("flips", "", lambda r: str(r.level_changes)),
 )
 
 
@@ -366,7 +380,8 @@ fc@WARN: the monitor's critical-altitude forecast at its first WARN; err: minus 
 fc@truth: the forecast at the last tick at or before t_truth (made with the path angle of then).
 fc approach / flight: the forecast's range from the first assessed tick to t_truth / all flight.
 lead: t_truth - first WARN. ERR+: ticks from the first assessed tick (after warm-up) to the
-  first ERROR (0: the first verdict is ERROR)."""
+  first ERROR (0: the first verdict is ERROR). flips: level changes from the first assessed tick
+  on (a level comes down only after warnings.hold_s; --param warnings.hold_s=0 to compare)."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -384,14 +399,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=None,
         help="sensor-noise seeds (default: each scenario's own, as in its bag)",
     )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a monitor parameter over the node's configuration (YAML value), e.g. "
+        "warnings.hold_s=0.0; repeatable",
+    )
     args = p.parse_args(argv)
+    overrides: dict[str, Any] = {}
+    for item in args.param:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            p.error(f"--param wants KEY=VALUE, got {item!r}")
+        overrides[key.strip()] = yaml.safe_load(text)
     names = args.scenarios or scenario_names()
     seeds: list[int | None] = list(args.seeds) if args.seeds else [None]
     results = []
     for n in names:
         for s in seeds:
             try:
-                results.append(validate_scenario(n, seed=s))
+                results.append(validate_scenario(n, seed=s, overrides=overrides))
             except (ValueError, OSError) as exc:
                 print(f"validate: {n}: {exc}", file=sys.stderr)
                 return 2

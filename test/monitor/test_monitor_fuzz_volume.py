@@ -379,9 +379,13 @@ def check_assessment(a: Assessment, cfg) -> None:
             assert bad[int(np.argmax(bad)) :].all()
     else:
         assert math.isnan(a.envelope_ratio_at_horizon)
-    if a.reason == "envelope_forecast_high":
+    # The reason's own condition sets the level, unless the level is held (warnings.hold_s:
+    # its cause cleared less than hold_s ago or not by its margin; then the hold test holds or
+    # it is within hold_s of clearing).
+    assert not a.level_held or (cfg.hold_s > 0.0 and "Held at" in a.message)
+    if a.reason == "envelope_forecast_high" and not a.level_held:
         assert a.envelope_ratio_at_horizon > cfg.error_ratio
-    if a.reason == "critical_altitude_ahead":
+    if a.reason == "critical_altitude_ahead" and not a.level_held:
         assert 0.0 <= a.time_to_critical_s <= cfg.warn_time_s
 
 
