@@ -261,7 +261,10 @@ class Monitor:
     def advance(self, now: float) -> list[Assessment]:
         """Clock-driven: emit the ticks up to ``now`` (s, the node clock, sim time) that cannot
         complete because an input has been silent for longer than ``inputs.stale_timeout_s``
-        (level STALE when it is a required one). No effect while the inputs flow."""
+        (level STALE when it is a required one). No effect while the inputs flow. Cheap when
+        nothing is due (a comparison with the next tick's time; a few µs when a tick is due but
+        an input is only late), so the node may call it on every poll: the STALE tick then comes
+        out within one forecast tick of the timeout."""
         try:
             now = float(now)
         except (TypeError, ValueError):
@@ -271,6 +274,8 @@ class Monitor:
         if self._epoch_t0 is None:
             self._epoch_t0 = now
         rate = self._rate
+        if self._next_k is not None and now < self._next_k / rate:
+            return []  # the next tick is not due: the common case of a 50 Hz poll
         if self._next_k is None:
             present = [c.first_t for c in self._used_ch if c.n > 0]
             k = _ticks.first_tick(max(present), rate) if present else math.floor(now * rate)

@@ -174,6 +174,53 @@ def test_input_that_stops_goes_stale_via_advance(flight, clean):
     assert len(mon.advance(9.3)) == 3
 
 
+@pytest.mark.parametrize("rate_hz", [10.0, 4.0])
+def test_stale_within_one_forecast_tick_of_the_timeout_when_polled(flight, clean, rate_hz):
+    """The node calls advance(now) on every 50 Hz poll: the STALE tick of a silent input comes
+    out by the poll after the first tick beyond its last stamp + stale_timeout_s, i.e. within
+    one forecast tick (plus one poll) of the timeout; the polls before compute nothing."""
+    cfg0, _fl = flight
+    cfg = config_from_parameters({"forecast.rate_hz": rate_hz}, base=cfg0)
+    t_stop = 6.0
+    poll = 0.02  # s, the node's 50 Hz timer
+    ss = [s for s in clean if s.signal is not D or s.t <= t_stop]
+    mon = Monitor(cfg)
+    assessed = 0
+    real_tick = mon._tick
+
+    def counting_tick(tk):
+        nonlocal assessed
+        assessed += 1
+        return real_tick(tk)
+
+    mon._tick = counting_tick
+    stale_at = None  # (the poll's now, the first STALE assessment)
+    i = 0
+    for k in range(1, round(12.0 / poll)):
+        now = k * poll
+        while i < len(ss) and ss[i].t <= now:
+            mon.push(ss[i])
+            i += 1
+        before = assessed
+        out = mon.advance(now)
+        assert len(out) == assessed - before  # a tick is computed only when it is emitted
+        st = next((a for a in out if a.level is Level.STALE), None)
+        if st is not None:
+            stale_at = (now, st)
+            break
+        if now < mon.input_status(now)["density"].last_stamp + cfg.stale_timeout_s:
+            assert out == []  # not silent for stale_timeout_s yet: nothing released
+    assert stale_at is not None
+    now, st = stale_at
+    last = mon.input_status(now)["density"].last_stamp
+    due = last + cfg.stale_timeout_s
+    assert st.reason == "stale_input" and "density" in st.message
+    assert due < st.t <= due + 1.0 / rate_hz + 1e-9  # the first tick beyond the timeout
+    assert st.t <= now <= st.t + poll + 1e-9  # emitted by the first poll at or after it
+    assert now - due <= 1.0 / rate_hz + poll + 1e-9
+    assert mon.latest is st
+
+
 def test_advance_has_no_effect_while_inputs_flow(flight, clean):
     cfg, _fl = flight
     mon = Monitor(cfg)
