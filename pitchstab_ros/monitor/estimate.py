@@ -37,6 +37,7 @@ __all__ = [
     "State",
     "coefficients",
     "density",
+    "fit_beta",
     "out_of_bounds",
     "standard_table",
 ]
@@ -49,6 +50,7 @@ _HIST_POINTS_PER_WINDOW = 128
 _STD_GRID_M = 5.0  # spacing of the standard-atmosphere table, m
 _SCALE_HEIGHT_BOUNDS = (1000.0, 1.0e5)  # m, a plausible fitted 1/beta
 _V_FLOOR = 0.01  # m/s: the linear theory needs a moving vehicle
+_LN_MAX = math.log(np.finfo(float).max)  # exp() of more overflows
 
 
 class State:
@@ -205,20 +207,70 @@ class AtmosphereFit:
         return rho0, beta
 
     def _fit(self, y_now: float, win: float) -> float | None:
-        """Robust fit (physics.fit_exponential_atmosphere) over the history points within
-        ``win`` (m) of the present altitude; None if degenerate or implausible."""
+        """Robust fit (:func:`fit_beta`, the algorithm of physics.fit_exponential_atmosphere)
+        over the history points within ``win`` (m) of the present altitude; None if degenerate
+        or implausible."""
         n = min(self.hist_n, _HIST_SIZE)
         ys = self.hist_y[:n]
         sel = np.abs(ys - y_now) <= win
-        if np.count_nonzero(sel) < 3:
+        m = np.count_nonzero(sel)
+        if m < 3:
             return None
-        try:
-            _rho0, beta = physics.fit_exponential_atmosphere(
-                ys[sel], np.exp(self.hist_l[:n][sel]), min_span=max(0.25 * win, 50.0)
-            )
-        except ValueError:
+        ls = self.hist_l[:n]
+        if m < n:
+            ys, ls = ys[sel], ls[sel]
+        beta = fit_beta(ys, ls, max(0.25 * win, 50.0))
+        if beta is None:
             return None
         lo, hi = _SCALE_HEIGHT_BOUNDS
         if not (lo <= 1.0 / beta <= hi):
             return None
         return beta
+
+
+def fit_beta(
+    y: np.ndarray,
+    ln_rho: np.ndarray,
+    min_span: float,
+    reject: float = 3.5,
+    max_iter: int = 10,
+    floor: float = 0.01,
+) -> float | None:
+    """β (1/m) of ln ρ = ln ρ0 − βy fitted robustly to finite altitudes ``y`` (m) and ``ln_rho``
+    (ln kg/m^3), or None where physics.fit_exponential_atmosphere raises ValueError.
+
+    The same algorithm as physics.fit_exponential_atmosphere with unit weights (least squares,
+    then reject residuals beyond ``reject`` × 1.4826 MAD, never below ``floor``, until the
+    inliers stop changing), without its input checks and with the log given: a third of its
+    cost, the same β to round-off (tested against it).
+    """
+    inl = None
+    yi, li = y, ln_rho
+    slope = lm = ym = math.nan
+    for _ in range(max_iter):
+        n = yi.size
+        if n < 3 or float(yi.max()) - float(yi.min()) < min_span:
+            return None
+        ym = float(yi.sum()) / n
+        lm = float(li.sum()) / n
+        dy = yi - ym
+        slope = float(np.dot(dy, li - lm)) / float(np.dot(dy, dy))
+        resid = ln_rho - (lm + slope * (y - ym))
+        if inl is None and float(resid.max()) - float(resid.min()) <= floor:
+            break  # every residual is within floor of the median: all are inliers
+        ri = resid if inl is None else resid[inl]
+        med = float(np.median(ri))
+        ri = np.abs(ri - med)
+        scale = 1.4826 * float(np.median(ri))
+        new = np.abs(resid - med) <= max(reject * scale, floor)
+        if inl is None:
+            if new.all():
+                break
+        elif np.array_equal(new, inl):
+            break
+        inl = new
+        yi, li = y[inl], ln_rho[inl]
+    beta = -slope
+    if not beta > 0.0 or not lm + beta * ym < _LN_MAX:  # β <= 0, or ρ0 overflows
+        return None
+    return beta
