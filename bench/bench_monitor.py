@@ -1,13 +1,18 @@
 """Cost of the monitor core: push() per sample and the forecast tick, per regime (printed).
 
-    .venv/bin/python bench/bench_monitor.py [--repeat N]
+    ./run shell python bench/bench_monitor.py [--repeat N] [--before REV]
 
 Synthetic telemetry (test/monitor/monitor_flights.py) at 50-100 Hz per input is pushed through
-Monitor.push(); every push is timed with perf_counter_ns. "sample" is a push that completed no
-tick; "tick" is a push that completed exactly one tick (the push plus the whole forecast tick:
-fits, coefficients, regime, critical altitudes, the 200-point envelope, the level). The numpy
-baseline (np.exp on 200 points) in the same run says how fast this machine is.
-Targets (issue 3): push a few µs per sample; tick with a 200-point envelope <= 100 µs median.
+Monitor.push(); every push is timed with perf_counter_ns (wall) and thread_time_ns (CPU).
+"sample" is a push that completed no tick; "tick" is a push that completed exactly one tick (the
+push plus the whole forecast tick: fits, coefficients, atmosphere refit when due, regime,
+critical altitudes, the 200-point envelope, the level), every tick of the flight counted, so the
+refit ticks are in the p99. Each line prints its input shape (inputs x rate, ticks at
+forecast.rate_hz). Two baselines in the same run say how fast the machine is at that moment:
+np.exp on 200 points, and the monitor as it was at git revision ``--before`` (default 86a91af,
+before issue 10; loaded from git, skipped when git or the revision is missing) on the same
+samples: the "x before" column is its tick CPU median / this one's.
+Targets (issue 10 point 3): the forecast tick median <= 30 µs, p99 <= 100 µs.
 """
 
 from __future__ import annotations
@@ -15,8 +20,10 @@ from __future__ import annotations
 import argparse
 import gc
 import math
+import subprocess
 import sys
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -54,24 +61,24 @@ def scenarios():
     cfg = config_for("finned_missile", **{"inputs.thrust.required": False})
     fl = straight_flight(cfg.vehicle, 1500.0, 10000.0, math.radians(60.0), 40.0)
     yield (
-        "coasting ascent (finned, 3 inputs 50 Hz)",
+        "coasting ascent (finned)",
         cfg,
         samples(fl, signals=("velocity", "altitude", "density")),
     )
     cfg = config_for("reentry_probe", **{"inputs.filter_window_s": 0.2})
     fl = straight_flight(cfg.vehicle, 6000.0, 60000.0, math.radians(-45.0), 20.0, dt=0.001)
-    yield "coasting descent (probe, 4 inputs 100 Hz)", cfg, samples(fl, rates=fast)
+    yield "coasting descent (probe)", cfg, samples(fl, rates=fast)
     cfg = config_for("slender_reentry", **{"inputs.filter_window_s": 0.3})
     fl = straight_flight(cfg.vehicle, 5000.0, 50000.0, math.radians(-60.0), 11.0, dt=0.001)
-    yield "coasting descent (slender, 4 inputs 100 Hz)", cfg, samples(fl, rates=fast)
+    yield "coasting descent (slender)", cfg, samples(fl, rates=fast)
     cfg = config_from_parameters(LIGHT)
     fl = constant_acceleration_flight(cfg.vehicle, 300.0, 20.0, 3000.0, 40.0)
-    yield "constant acceleration (4 inputs 50 Hz)", cfg, samples(fl)
+    yield "constant acceleration", cfg, samples(fl)
     fl = straight_flight(cfg.vehicle, 400.0, 2000.0, math.radians(30.0), 40.0, thrust=2500.0)
-    yield "general, powered climb (4 inputs 50 Hz)", cfg, samples(fl)
+    yield "general, powered climb", cfg, samples(fl)
     cfg = config_from_parameters({**LIGHT, "atmosphere.source": "standard"})
     yield (
-        "general, standard atmosphere (3 inputs)",
+        "general, standard atmosphere",
         cfg,
         [s for s in samples(fl) if s.signal is not Signal.DENSITY],
     )
@@ -84,14 +91,50 @@ def scenarios():
             Sample(float(fl.t[i]), Signal.TEMPERATURE, float(Tk[i] - 273.15)),
         ]
     ss.sort(key=lambda s: s.t)
-    yield "general, pressure + temperature (5 inputs)", cfg, ss
+    yield "general, pressure + temperature", cfg, ss
 
 
-def measure(cfg, ss, repeat):
+REPO = Path(__file__).resolve().parents[1]
+
+
+def monitor_before(rev: str):
+    """The Monitor class of pitchstab_ros/monitor/monitor.py at git revision ``rev`` (run with
+    today's config, messages and types), or None when git or the revision is not there."""
+    try:
+        src = subprocess.run(
+            ["git", "-C", str(REPO), "show", f"{rev}:pitchstab_ros/monitor/monitor.py"],
+            capture_output=True, text=True, check=True, timeout=30,
+        ).stdout  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    name = "pitchstab_ros.monitor._before"
+    mod = types.ModuleType(name)
+    mod.__package__ = "pitchstab_ros.monitor"
+    sys.modules[name] = mod
+    exec(compile(src, f"{rev}:pitchstab_ros/monitor/monitor.py", "exec"), mod.__dict__)
+    return mod.Monitor
+
+
+def shape(cfg, ss) -> str:
+    """Inputs x their sample rate (Hz) and the tick rate: the input shape of a line."""
+    first: dict[str, float] = {}
+    count: dict[str, int] = {}
+    last: dict[str, float] = {}
+    for s in ss:
+        k = s.signal.value
+        first.setdefault(k, s.t)
+        last[k] = s.t
+        count[k] = count.get(k, 0) + 1
+    rates = sorted({round((count[k] - 1) / (last[k] - first[k])) for k in count})
+    r = "/".join(str(x) for x in rates)
+    return f"{len(count)} x {r} Hz, tick {cfg.rate_hz:g} Hz"
+
+
+def measure(monitor_cls, cfg, ss, repeat):
     per_sample, per_tick, cpu_tick = [], [], []
     regimes: dict[str, int] = {}
     for _ in range(repeat):
-        mon = Monitor(cfg)
+        mon = monitor_cls(cfg)
         push = mon.push
         clock = time.perf_counter_ns
         cpu = time.thread_time_ns
@@ -128,24 +171,33 @@ def baseline() -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs of each flight (default 3)")
+    ap.add_argument("--before", default="86a91af", help="git revision of the baseline monitor")
     args = ap.parse_args()
+    before = monitor_before(args.before)
     print(f"numpy baseline: np.exp on 200 points {baseline():.2f} µs")
+    if before is None:
+        print(f"(no baseline monitor: git revision {args.before} not available)")
     print(
-        f"{'scenario':44s} {'regime seen':22s} {'sample wall µs':>17s} {'tick wall µs':>17s}"
-        f" {'tick CPU µs':>17s}"
+        f"{'scenario':32s} {'input shape':26s} {'regime seen':22s} {'sample wall µs':>17s}"
+        f" {'tick wall µs':>17s} {'tick CPU µs':>17s} {'x before':>9s}"
     )
-    print(f"{'':44s} {'':22s}" + f" {'median':>8s} {'p99':>8s}" * 3)
+    print(f"{'':32s} {'':26s} {'':22s}" + f" {'median':>8s} {'p99':>8s}" * 3 + f" {'median':>9s}")
     for name, cfg, ss in scenarios():
-        ps, pt, ct, regimes = measure(cfg, ss, args.repeat)
+        ps, pt, ct, regimes = measure(Monitor, cfg, ss, args.repeat)
+        ratio = "-"
+        if before is not None:
+            _b1, _b2, cb, _r = measure(before, cfg, ss, args.repeat)
+            ratio = f"{np.median(cb) / np.median(ct):.2f}"
         seen = ",".join(f"{k}" for k, _v in sorted(regimes.items(), key=lambda kv: -kv[1]))
         print(
-            f"{name:44s} {seen[:22]:22s} {np.median(ps):8.2f} {np.percentile(ps, 99):8.2f}"
+            f"{name:32s} {shape(cfg, ss):26s} {seen[:22]:22s}"
+            f" {np.median(ps):8.2f} {np.percentile(ps, 99):8.2f}"
             f" {np.median(pt):8.1f} {np.percentile(pt, 99):8.1f}"
-            f" {np.median(ct):8.1f} {np.percentile(ct, 99):8.1f}"
+            f" {np.median(ct):8.1f} {np.percentile(ct, 99):8.1f} {ratio:>9s}"
         )
     print(
         f"(forecast.points = {cfg.points}; {args.repeat} runs each; wall = perf_counter, "
-        "CPU = thread_time: the CPU column is unaffected by other processes on the machine)"
+        "CPU = thread_time: the CPU column is less affected by other processes on the machine)"
     )
 
 

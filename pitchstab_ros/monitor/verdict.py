@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from .config import MonitorConfig
 from .types import Level, Regime
@@ -81,8 +82,7 @@ class GrowthDebounce:
         return self.growing
 
 
-@dataclass(frozen=True, slots=True)
-class Conditions:
+class Conditions(NamedTuple):
     """What the verdict is made from at one tick (SI; NaN where undefined)."""
 
     regime: Regime
