@@ -11,7 +11,7 @@ refit ticks are in the p99. Each line prints its input shape (inputs x rate, tic
 forecast.rate_hz). Two baselines in the same run say how fast the machine is at that moment:
 np.exp on 200 points, and the monitor as it was at git revision ``--before`` (default 86a91af,
 before issue 10; loaded from git, skipped when git or the revision is missing) on the same
-samples: the "x before" column is its tick CPU median / this one's.
+samples: the "x before" columns are its tick CPU median and p99 / this one's.
 Targets (issue 10 point 3): the forecast tick median <= 30 µs, p99 <= 100 µs.
 """
 
@@ -179,21 +179,24 @@ def main() -> None:
         print(f"(no baseline monitor: git revision {args.before} not available)")
     print(
         f"{'scenario':32s} {'input shape':26s} {'regime seen':22s} {'sample wall µs':>17s}"
-        f" {'tick wall µs':>17s} {'tick CPU µs':>17s} {'x before':>9s}"
+        f" {'tick wall µs':>17s} {'tick CPU µs':>17s} {'x before':>13s}"
     )
-    print(f"{'':32s} {'':26s} {'':22s}" + f" {'median':>8s} {'p99':>8s}" * 3 + f" {'median':>9s}")
+    print(f"{'':32s} {'':26s} {'':22s}" + f" {'median':>8s} {'p99':>8s}" * 3 + "  median   p99")
     for name, cfg, ss in scenarios():
         ps, pt, ct, regimes = measure(Monitor, cfg, ss, args.repeat)
         ratio = "-"
         if before is not None:
             _b1, _b2, cb, _r = measure(before, cfg, ss, args.repeat)
-            ratio = f"{np.median(cb) / np.median(ct):.2f}"
+            ratio = (
+                f"{np.median(cb) / np.median(ct):.2f}"
+                f" {np.percentile(cb, 99) / np.percentile(ct, 99):5.2f}"
+            )
         seen = ",".join(f"{k}" for k, _v in sorted(regimes.items(), key=lambda kv: -kv[1]))
         print(
             f"{name:32s} {shape(cfg, ss):26s} {seen[:22]:22s}"
             f" {np.median(ps):8.2f} {np.percentile(ps, 99):8.2f}"
             f" {np.median(pt):8.1f} {np.percentile(pt, 99):8.1f}"
-            f" {np.median(ct):8.1f} {np.percentile(ct, 99):8.1f} {ratio:>9s}"
+            f" {np.median(ct):8.1f} {np.percentile(ct, 99):8.1f} {ratio:>13s}"
         )
     print(
         f"(forecast.points = {cfg.points}; {args.repeat} runs each; wall = perf_counter, "

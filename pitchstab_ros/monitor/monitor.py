@@ -84,9 +84,9 @@ def _assessment(**values: object) -> Assessment:
     (6 µs of a 100 µs tick): defaults, then ``values``; every field without a default
     (t, level, reason, message) and the envelope arrays must be given."""
     a = object.__new__(Assessment)
-    d = dict(_ASSESSMENT_DEFAULTS)
+    d = a.__dict__
+    d.update(_ASSESSMENT_DEFAULTS)
     d.update(values)
-    a.__dict__.update(d)
     return a
 
 
