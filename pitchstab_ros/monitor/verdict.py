@@ -231,7 +231,10 @@ class LevelHold:
         return (
             level,
             reason,
-            f"{message} (Held at {level.name}: warnings.hold_s {hold_s:g} s.)",
+            (
+                f"{message} Held at {level.name} until its cause has been clear by its margin for "
+                f"warnings.hold_s = {hold_s:g} s."
+            ),
             True,
         )
 
