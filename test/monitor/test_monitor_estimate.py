@@ -1,4 +1,4 @@
-"""The monitor's hand-written fits against the library they stand in for (numbers to round-off)."""
+"""The monitor's hand-written fits against the libraries they stand in for (to round-off)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from pitchstab_ros import physics
+from pitchstab_ros.monitor.channel import Channel
 from pitchstab_ros.monitor.estimate import fit_beta
+from pitchstab_ros.monitor.filter import window_fits
 
 
 def _library_beta(y, ln_rho, min_span):
@@ -55,3 +57,53 @@ def test_fit_beta_degenerate_cases():
     assert fit_beta(y[:2], -y[:2] / 7000.0, 50.0) is None  # fewer than 3 points
     assert fit_beta(y, -y / 7000.0, 5000.0) is None  # span below min_span
     assert fit_beta(y, y / 7000.0, 50.0) is None  # density rising with altitude
+
+
+@pytest.mark.parametrize(("t0", "deg"), [(0.0, 2), (1.0e6, 2), (3.0e8, 2), (1.0e6, 1)])
+def test_window_fits_are_the_least_squares_fit_on_irregular_stamps(t0, deg):
+    """The filter against numpy's least squares (lstsq) on a long flight with irregular stamps
+    (jitter, gaps, bursts) and large absolute times (no cancellation): value, rate and second
+    derivative at the tick, the window's sample count and span, the sparse-window extension."""
+    rng = np.random.default_rng(int(t0) % 997 + deg)
+    W = 0.7
+    dt = rng.exponential(0.02, 40000)
+    dt[rng.random(dt.size) < 0.002] = 2.0  # gaps of 2 s: windows with too few samples
+    t = t0 + np.cumsum(dt)
+    x = 3.0e4 + 250.0 * (t - t0) - 0.7 * (t - t0) ** 2 / 600.0 + rng.normal(0.0, 3.0, t.size)
+    ch = Channel("altitude")
+    for ti, xi in zip(t.tolist(), x.tolist(), strict=True):
+        ch.append(ti, xi)  # the buffer is compacted on the way (2 x CHANNEL_CAPACITY)
+    ts = np.asarray(ch.ts)
+    xs = ch.xb[: ch.n]
+    checked = 0
+    worst = np.zeros(3)
+    for tk in np.linspace(ts[0] + 5.0 * W, ts[-1], 300).tolist():
+        got = window_fits([ch], tk, W, deg)["altitude"]
+        hi = int(np.searchsorted(ts, tk, side="right"))
+        lo = int(np.searchsorted(ts, tk - W, side="left"))
+        if hi - lo < deg + 2:
+            lo = max(int(np.searchsorted(ts, tk - 5.0 * W, side="left")), hi - deg - 2, 0)
+        n = hi - lo
+        assert got[3] == n and got[4] == pytest.approx(ts[hi - 1] - ts[lo], abs=1e-9)
+        s = (ts[lo:hi] - tk) / W
+        d = min(deg, n - 1)
+        # A (nearly) singular window (e.g. 3 samples, two of them in one burst) is fitted at a
+        # lower degree (solve_fit: det(AᵀA) <= 1e-9 × the product of its diagonal, Hadamard's
+        # ratio): then the least squares of that degree.
+        while d > 0:
+            N = np.vander(s, d + 1, increasing=True).T @ np.vander(s, d + 1, increasing=True)
+            if abs(np.linalg.det(N)) > 1e-9 * abs(np.prod(np.diag(N))):
+                break
+            d -= 1
+        A = np.vander(s, d + 1, increasing=True)
+        a = np.linalg.lstsq(A, xs[lo:hi], rcond=None)[0]
+        want = (a[0], a[1] / W if d >= 1 else 0.0, 2.0 * a[2] / W**2 if d >= 2 else 0.0)
+        cond = float(np.linalg.cond(A))
+        # Normal equations against QR: round-off of cond(A)^2 eps, on the scale of x.
+        scale = float(np.max(np.abs(xs[lo:hi])))
+        err = (abs(got[0] - want[0]), abs(got[1] - want[1]) * W, abs(got[2] - want[2]) * W**2)
+        worst = np.maximum(worst, np.array(err) / (scale * max(cond, 1.0) ** 2))
+        checked += 1
+    assert checked == 300
+    print("worst relative errors (value, rate W, second derivative W^2):", worst)
+    assert (worst <= 1e-13).all(), worst  # < 1000 eps
