@@ -6,7 +6,7 @@ configurations with NaN, ±inf, ±0, negatives, absurd values (beyond the docume
 :data:`~pitchstab_ros.monitor.BOUNDS`), subnormals, duplicate, out-of-order and backward-jumping
 stamps (sim resets), bad stamps, gaps, rates from 0.1 Hz to 2 kHz per input, inputs missing
 entirely, arrival order different from stamp order, and clock calls (``advance``) with odd
-values. Every assessment is checked against DESIGN.md's definitions (not against the code):
+values. Every assessment is checked against docs/interface.md's definitions (not against the code):
 
 - level one of the four, reason one of :data:`REASONS`, and the reason's documented level;
 - no ±inf anywhere: coefficient_vector, forecast_vector, envelope, envelope_time, every float;
@@ -315,7 +315,7 @@ def _close(a: float, b: float, rel: float = 1e-9) -> bool:
 
 
 def check_assessment(a: Assessment, cfg) -> None:
-    """DESIGN.md's rules for one published assessment (see the module docstring)."""
+    """docs/interface.md's rules for one published assessment (see the module docstring)."""
     assert isinstance(a, Assessment)
     assert a.level in (Level.OK, Level.WARN, Level.ERROR, Level.STALE), a.level
     assert a.reason in REASONS, a.reason
@@ -379,9 +379,13 @@ def check_assessment(a: Assessment, cfg) -> None:
             assert bad[int(np.argmax(bad)) :].all()
     else:
         assert math.isnan(a.envelope_ratio_at_horizon)
-    if a.reason == "envelope_forecast_high":
+    # The reason's own condition sets the level, unless the level is held (warnings.hold_s:
+    # its cause cleared less than hold_s ago or not by its margin; then the hold test holds or
+    # it is within hold_s of clearing).
+    assert not a.level_held or (cfg.hold_s > 0.0 and "Held at" in a.message)
+    if a.reason == "envelope_forecast_high" and not a.level_held:
         assert a.envelope_ratio_at_horizon > cfg.error_ratio
-    if a.reason == "critical_altitude_ahead":
+    if a.reason == "critical_altitude_ahead" and not a.level_held:
         assert 0.0 <= a.time_to_critical_s <= cfg.warn_time_s
 
 
