@@ -2,7 +2,10 @@
 
 Pure core (numpy/scipy, no ROS):
 
-- :mod:`.dynamics` — the equations of motion, atmospheres, thrust laws, :func:`simulate`;
+- :mod:`.dynamics` — all of the following in one import: :mod:`.state` (state vector, initial
+  state, kicks), :mod:`.atmospheres`, :mod:`.thrust` (thrust laws), :mod:`.equations` (the
+  right-hand side of Eqs 1-3), :mod:`.trajectory` (the dense solution) and :mod:`.integrate`
+  (:func:`simulate`);
 - :mod:`.sensors` — per-signal sample rates and seeded Gaussian noise;
 - :mod:`.scenario` — ``config/scenarios/*.yaml``: load and validate;
 - :mod:`.timeline` — what is published in which order, and recording (``pitchstab_ros.bag``);
