@@ -78,16 +78,11 @@ class Vehicle:
 
     def __post_init__(self) -> None:
         fix = "check the vehicle parameters"
-        for name, unit in (
-            ("mass", "kg"),
-            ("pitch_inertia", "kg m^2"),
-            ("reference_area", "m^2"),
-            ("reference_length", "m"),
-        ):
+        for name in VEHICLE_FIELDS:
+            unit = POSITIVE_FIELDS.get(name, "")
             object.__setattr__(self, name, _checks.scalar(name, getattr(self, name), unit, fix))
-            _checks.positive(name, getattr(self, name), unit, fix)
-        for name in ("CL_alpha", "CD", "Cm_alpha", "Cm_alphadot", "Cm_q"):
-            object.__setattr__(self, name, _checks.scalar(name, getattr(self, name), "", fix))
+            if name in POSITIVE_FIELDS:
+                _checks.positive(name, getattr(self, name), unit, fix)
         _checks.nonnegative("CD", self.CD, "", fix)
 
     @property
@@ -131,3 +126,10 @@ VEHICLE_FIELDS: tuple[str, ...] = (
     "Cm_alphadot",
     "Cm_q",
 )
+# The vehicle keys that must be > 0 (inertia and geometry), with their SI units.
+POSITIVE_FIELDS: dict[str, str] = {
+    "mass": "kg",
+    "pitch_inertia": "kg m^2",
+    "reference_area": "m^2",
+    "reference_length": "m",
+}

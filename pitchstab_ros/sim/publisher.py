@@ -1,6 +1,6 @@
 """The rclpy node of ``pitchstab_sim``: plays precomputed steps out on a steady-clock timer.
 
-Only :func:`pitchstab_ros.sim.node.main` imports this (and so rclpy), and only when publishing.
+Only :func:`pitchstab_ros.sim.cli.main` imports this (and so rclpy), and only when publishing.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from .timeline import TOPICS, Recorder, Step, topic_names
 NODE_NAME = "pitchstab_sim"
 
 QOS = {
-    # DESIGN.md: inputs are sensor data, best effort, keep last 10.
+    # docs/interface.md: inputs are sensor data, best effort, keep last 10.
     "sensor": QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=10,

@@ -4,7 +4,7 @@ The sample streams of a scenario are merged into *steps*: one per distinct sampl
 order. A step is published as ``/clock`` at its time first, then every sample of that time, so a
 subscriber that stamps messages with its (sim-time) clock on arrival sees the right time.
 
-Topics (relative names, resolved in the node's namespace; DESIGN.md types and QoS):
+Topics (relative names, resolved in the node's namespace; types and QoS of docs/interface.md):
 
 =============== ========================= ============================================
 key             topic                     type, QoS

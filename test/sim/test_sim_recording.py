@@ -25,8 +25,8 @@ FLOAT_TOPICS = {
 
 _PROBE = """
 import json, sys
-from pitchstab_ros.sim import node
-rc = node.main(sys.argv[1:])
+from pitchstab_ros.sim import cli
+rc = cli.main(sys.argv[1:])
 print(json.dumps({"rc": rc, "rclpy": any(m.split(".")[0] == "rclpy" for m in sys.modules)}))
 sys.exit(rc)
 """

@@ -214,8 +214,13 @@ def test_both_q0_and_alpha_dot0_is_an_error():
 
 def test_unreadable_files(tmp_path):
     f = tmp_path / "broken.yaml"
+    f.write_bytes(b"name: \xff\xfe\n")  # not UTF-8
+    with pytest.raises(ScenarioError, match=r"broken\.yaml: cannot read the scenario \("):
+        load_scenario(str(f))
     f.write_text("initial: [unclosed\n")
-    with pytest.raises(ScenarioError, match=r"broken\.yaml: cannot read"):
+    with pytest.raises(
+        ScenarioError, match=r"broken\.yaml: the scenario is not valid YAML at line 2, column 1 "
+    ):
         load_scenario(str(f))
     f.write_text("- just\n- a list\n")
     with pytest.raises(ScenarioError, match="must be a YAML mapping"):
