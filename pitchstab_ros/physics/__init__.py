@@ -1,4 +1,7 @@
-"""Pure physics of Laitone's paper (numpy, scipy, mpmath only): EQUATIONS.md implemented.
+"""Pure physics of Laitone's paper (numpy, scipy, mpmath only): docs/equations.md implemented.
+
+Section marks (§N) in this package's docstrings and comments are those of docs/equations.md;
+equation numbers (Eq N) are the paper's.
 
 Every public function validates its inputs (non-finite or out-of-range values raise ValueError
 saying what, the value and what to do) and returns None only where the paper has no answer.

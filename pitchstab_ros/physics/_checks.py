@@ -6,20 +6,10 @@ Every public function validates its arguments here: a non-finite or out-of-range
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
-
-
-def _show(value: Any) -> str:
-    """Short text of a bad value (the first offending element of an array)."""
-    arr = np.asarray(value)
-    if arr.ndim == 0:
-        return repr(arr.item())
-    return f"array with element {arr.reshape(-1)[0]!r} (shape {arr.shape})"
 
 
 def as_array(name: str, value: ArrayLike, unit: str = "", hint: str = "") -> FloatArray:
@@ -63,6 +53,16 @@ def nonzero(name: str, value: ArrayLike, unit: str = "", hint: str = "") -> Floa
     if np.any(arr == 0.0):
         raise ValueError(f"{name} must be nonzero{_unit(unit)}, got 0.0{_hint(hint)}")
     return arr
+
+
+def density(name: str, value: ArrayLike) -> FloatArray:
+    """A density, kg/m^3: finite and > 0 everywhere."""
+    return positive(name, value, "kg/m^3", "check the density source")
+
+
+def speed(name: str, value: ArrayLike) -> FloatArray:
+    """A flight speed, m/s: finite and > 0 everywhere."""
+    return positive(name, value, "m/s", "the linear theory needs a moving vehicle")
 
 
 def scalar(name: str, value: ArrayLike, unit: str = "", hint: str = "") -> float:

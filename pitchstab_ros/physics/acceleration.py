@@ -14,12 +14,7 @@ from numpy.typing import ArrayLike
 
 from . import _checks, kernels
 from .coulomb import coulomb_fg
-from .vehicle import Vehicle
-
-
-def _check_vehicle(vehicle: Vehicle) -> None:
-    if not isinstance(vehicle, Vehicle):
-        raise ValueError(f"vehicle must be a Vehicle, got {type(vehicle).__name__}")
+from .vehicle import Vehicle, constants_of
 
 
 def constant_acceleration_parameters(vehicle: Vehicle, V0: float, rho0: float, A: float):
@@ -45,14 +40,13 @@ def constant_acceleration_parameters(vehicle: Vehicle, V0: float, rho0: float, A
     eta0 : float or None
         η0 = (b0 − e0)/(8λ0) (Eq 27); None when lambda0 is None.
     """
-    _check_vehicle(vehicle)
+    k = constants_of(vehicle)
     V0 = _checks.scalar("V0", V0, "m/s")
-    _checks.positive("V0", V0, "m/s", "the linear theory needs a moving vehicle")
+    _checks.speed("V0", V0)
     rho0 = _checks.scalar("rho0", rho0, "kg/m^3")
-    _checks.positive("rho0", rho0, "kg/m^3", "check the density source")
+    _checks.density("rho0", rho0)
     A = _checks.scalar("A", A, "m/s^2")
     _checks.nonzero("A", A, "m/s^2", "at constant speed use constant_velocity_coefficients (Eq 31)")
-    k = kernels.vehicle_constants(vehicle)
     return kernels.constant_acceleration_parameters(k, V0, rho0, A)
 
 
@@ -188,10 +182,10 @@ def constant_velocity_coefficients(vehicle: Vehicle, V0: ArrayLike, rho0: ArrayL
     c1 : float or ndarray
         1/s^2.
     """
-    _check_vehicle(vehicle)
-    V0 = _checks.positive("V0", V0, "m/s", "the linear theory needs a moving vehicle")
-    rho0 = _checks.positive("rho0", rho0, "kg/m^3", "check the density source")
-    b1, c1 = kernels.constant_velocity_coefficients(kernels.vehicle_constants(vehicle), V0, rho0)
+    k = constants_of(vehicle)
+    b1, c1 = kernels.constant_velocity_coefficients(
+        k, _checks.speed("V0", V0), _checks.density("rho0", rho0)
+    )
     return _checks.out(b1), _checks.out(c1)
 
 

@@ -126,7 +126,7 @@ def exponential_density(y: ArrayLike, rho0: ArrayLike, beta: ArrayLike):
         Inverse scale height, 1/m (> 0).
     """
     y = _checks.finite("y", y, "m")
-    rho0 = _checks.positive("rho0", rho0, "kg/m^3", "check the density source")
+    rho0 = _checks.density("rho0", rho0)
     beta = _checks.positive("beta", beta, "1/m", "fit beta to the measured density")
     return _checks.out(rho0 * np.exp(-beta * y))
 
@@ -200,7 +200,7 @@ def fit_exponential_atmosphere(
         which density does not decrease with altitude (β <= 0).
     """
     y = _checks.finite("y", y, "m")
-    rho = _checks.positive("rho", rho, "kg/m^3", "check the density source")
+    rho = _checks.density("rho", rho)
     if y.ndim != 1 or y.shape != rho.shape:
         raise ValueError(f"y and rho must be 1-D of equal length, got {y.shape} and {rho.shape}")
     if y.size < 3:

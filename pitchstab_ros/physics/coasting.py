@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 from scipy import special
 
 from . import _checks, kernels
-from .vehicle import Vehicle
+from .vehicle import Vehicle, constants_of
 
 
 def coasting_constants(vehicle: Vehicle, rho0: ArrayLike, beta: ArrayLike, gamma0: ArrayLike):
@@ -37,9 +37,8 @@ def coasting_constants(vehicle: Vehicle, rho0: ArrayLike, beta: ArrayLike, gamma
     k1, k2, k3, delta0 : float or ndarray
         Dimensionless. δ0 has the sign of γ0 (descent: δ0 < 0).
     """
-    if not isinstance(vehicle, Vehicle):
-        raise ValueError(f"vehicle must be a Vehicle, got {type(vehicle).__name__}")
-    rho0 = _checks.positive("rho0", rho0, "kg/m^3", "check the density source")
+    k = constants_of(vehicle)
+    rho0 = _checks.density("rho0", rho0)
     beta = _checks.positive("beta", beta, "1/m", "fit beta to the measured density")
     gamma0 = _checks.finite("gamma0", gamma0, "rad")
     if np.any(np.abs(gamma0) > 0.5 * math.pi):
@@ -53,8 +52,7 @@ def coasting_constants(vehicle: Vehicle, rho0: ArrayLike, beta: ArrayLike, gamma
             "gamma0 must not be 0 (level flight): Eq 10 needs a climb or a descent; "
             "use constant_velocity_coefficients or constant_acceleration_parameters"
         )
-    k = kernels.coasting_constants(kernels.vehicle_constants(vehicle), rho0, beta, gamma0)
-    return tuple(_checks.out(a) for a in k)
+    return tuple(_checks.out(a) for a in kernels.coasting_constants(k, rho0, beta, gamma0))
 
 
 def _allen_args(Y: ArrayLike, k1: float, k2: float):

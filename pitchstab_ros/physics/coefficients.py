@@ -1,63 +1,50 @@
-"""The coefficients b(t), c(t) of the linear pitch equation α̈ + b α̇ + c α = 0 (Eqs 4-8)."""
+"""The coefficients b(t), c(t) of the linear pitch equation α̈ + b α̇ + c α = 0 (Eqs 4-8).
+
+Every function takes the vehicle and the flight state, array_like and broadcast:
+
+- ``V``: speed, m/s (> 0);
+- ``rho``: density, kg/m^3 (> 0);
+- ``T``: thrust, N (along the zero-lift axis, through the c.g.);
+- ``V_dot``, ``rho_dot``, ``T_dot``: their rates dV/dt (m/s^2), dρ/dt (kg/m^3/s), dT/dt (N/s);
+
+and returns a Python float for scalar inputs, else an ndarray.
+"""
 
 from __future__ import annotations
 
 from numpy.typing import ArrayLike
 
 from . import _checks, kernels
-from .vehicle import Vehicle
+from .vehicle import Vehicle, constants_of
 
-_RHO_HINT = "check the density source"
-_V_HINT = "the linear theory needs a moving vehicle (V > 0)"
+_UNITS_HINTS = {
+    "T": ("N", "check the thrust source"),
+    "V_dot": ("m/s^2", "check the acceleration source"),
+    "rho_dot": ("kg/m^3/s", "check the density source"),
+    "T_dot": ("N/s", "check the thrust source"),
+}
 
 
-def _state(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, T: ArrayLike):
-    """Validated (kernel constants of the vehicle, V, rho, T)."""
-    if not isinstance(vehicle, Vehicle):
-        raise ValueError(f"vehicle must be a Vehicle, got {type(vehicle).__name__}")
-    V = _checks.positive("V", V, "m/s", _V_HINT)
-    rho = _checks.positive("rho", rho, "kg/m^3", _RHO_HINT)
-    T = _checks.finite("T", T, "N", "check the thrust source")
-    return kernels.vehicle_constants(vehicle), V, rho, T
+def _state(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, **finite: ArrayLike):
+    """Validated (kernel constants of the vehicle, V, rho, then each ``finite`` input in order)."""
+    k = constants_of(vehicle)
+    V = _checks.speed("V", V)
+    rho = _checks.density("rho", rho)
+    rest = (_checks.finite(n, x, *_UNITS_HINTS[n]) for n, x in finite.items())
+    return (k, V, rho, *rest)
 
 
 def a_coefficient(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, T: ArrayLike):
-    """a = (V/L) μ C_Lα + T/(mV), 1/s, so that γ̇ = a α on the straight path (§2).
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-    V : array_like
-        Speed, m/s (> 0).
-    rho : array_like
-        Density, kg/m^3 (> 0).
-    T : array_like
-        Thrust, N (along the zero-lift axis, through the c.g.).
-    """
-    return _checks.out(kernels.a_coefficient(*_state(vehicle, V, rho, T)))
+    """a = (V/L) μ C_Lα + T/(mV), 1/s, so that γ̇ = a α on the straight path (§2)."""
+    return _checks.out(kernels.a_coefficient(*_state(vehicle, V, rho, T=T)))
 
 
 def b_coefficient(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, T: ArrayLike):
     """Damping coefficient b of Eq 4 (Eq 5), 1/s.
 
     .. math:: b = (V/L)\\,μ\\,[C_{Lα} − σ(C_{mα̇} + C_{mq})] + T/(mV)
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-    V : array_like
-        Speed, m/s (> 0).
-    rho : array_like
-        Density, kg/m^3 (> 0).
-    T : array_like
-        Thrust, N.
-
-    Returns
-    -------
-    float or ndarray
-        b, 1/s (broadcast over the inputs; a Python float for scalar inputs).
     """
-    return _checks.out(kernels.b_coefficient(*_state(vehicle, V, rho, T)))
+    return _checks.out(kernels.b_coefficient(*_state(vehicle, V, rho, T=T)))
 
 
 def c_coefficient(
@@ -76,50 +63,15 @@ def c_coefficient(
             + (V/L)μC_{Lα}(\\dot V/V + \\dotρ/ρ) − (T/mV)(\\dot V/V) + \\dot T/(mV)
 
     The last line is ȧ, the rate of change of a = (V/L)μC_Lα + T/(mV).
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-    V : array_like
-        Speed, m/s (> 0).
-    rho : array_like
-        Density, kg/m^3 (> 0).
-    T : array_like
-        Thrust, N.
-    V_dot : array_like
-        dV/dt, m/s^2.
-    rho_dot : array_like
-        dρ/dt, kg/m^3/s.
-    T_dot : array_like
-        dT/dt, N/s.
-
-    Returns
-    -------
-    float or ndarray
-        c, 1/s^2.
     """
-    k, V, rho, T = _state(vehicle, V, rho, T)
-    V_dot = _checks.finite("V_dot", V_dot, "m/s^2", "check the acceleration source")
-    rho_dot = _checks.finite("rho_dot", rho_dot, "kg/m^3/s", _RHO_HINT)
-    T_dot = _checks.finite("T_dot", T_dot, "N/s", "check the thrust source")
-    return _checks.out(kernels.c_coefficient(k, V, rho, T, V_dot, rho_dot, T_dot))
+    args = _state(vehicle, V, rho, T=T, V_dot=V_dot, rho_dot=rho_dot, T_dot=T_dot)
+    return _checks.out(kernels.c_coefficient(*args))
 
 
 def level_flight_thrust(vehicle: Vehicle, V: ArrayLike, rho: ArrayLike, V_dot: ArrayLike):
-    """Thrust that holds V̇ in level flight with g neglected (Eq 8), N.
+    """Thrust that holds V̇ (``V_dot``, the wanted dV/dt) in level flight with g neglected
+    (Eq 8), N.
 
     .. math:: T/(mV) = \\dot V/V + (V/L)μC_D
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-    V : array_like
-        Speed, m/s (> 0).
-    rho : array_like
-        Density, kg/m^3 (> 0).
-    V_dot : array_like
-        Wanted dV/dt, m/s^2.
     """
-    k, V, rho, _T = _state(vehicle, V, rho, 0.0)
-    V_dot = _checks.finite("V_dot", V_dot, "m/s^2")
-    return _checks.out(kernels.level_flight_thrust(k, V, rho, V_dot))
+    return _checks.out(kernels.level_flight_thrust(*_state(vehicle, V, rho, V_dot=V_dot)))

@@ -1,6 +1,6 @@
 """The formulas of the paper without input validation: the one place each equation is written.
 
-Two tiers (the poliastro pattern of STYLE.md): every public function of
+Two tiers (a validating public layer over unchecked kernels): every public function of
 :mod:`pitchstab_ros.physics` validates its arguments (``_checks``: finite, in range, shapes) and
 then calls the kernel here; the monitor's forecast tick calls these kernels directly, because
 validation costs 15-45 µs a call and a tick must stay within 100 µs (bench/bench_monitor.py).
@@ -11,21 +11,18 @@ where a kernel says so). Python floats in give Python floats out (``math``, no n
 the tick path); numpy arrays are accepted where a docstring says "floats or arrays" (the
 kernels pick ``xp = np if isinstance(x, np.ndarray) else math`` for their log, sqrt and sin).
 
-The vehicle enters through :class:`VehicleConstants` (its constants regrouped once per vehicle,
-:func:`vehicle_constants` caches them for the public functions).
+The vehicle enters through :class:`VehicleConstants` (its constants regrouped once per vehicle):
+this module knows numbers only; :attr:`pitchstab_ros.physics.Vehicle.constants` builds them once
+per vehicle from its derivatives (:meth:`VehicleConstants.derive`).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from .vehicle import Vehicle
 
 R_AIR = 287.05287  # J/(kg K) = R*/M0 of US 1976 (8.31432 / 0.0289644)
 J0_FIRST_ZERO_Y0 = 0.8935769662791675  # first zero of Y0 (A&S Table 9.5: 0.89357 69663)
@@ -35,7 +32,7 @@ ASCENT_FACTOR_PAPER = 5.0  # the paper's rounding of (2/j)^2 in Eq 17
 
 @dataclass(frozen=True, slots=True)
 class VehicleConstants:
-    """Constants of a :class:`~pitchstab_ros.physics.Vehicle` used by the kernels.
+    """Constants of a vehicle used by the kernels (``Vehicle.constants``).
 
     Eqs 5 and 6 regrouped by powers of ρ, V and T, so that an array evaluation costs few numpy
     operations (algebraically identical to the paper's form, see :func:`c_coefficient`):
@@ -78,34 +75,44 @@ class VehicleConstants:
     A4: float
 
     @classmethod
-    def of(cls, v: Vehicle) -> VehicleConstants:
-        """Constants of vehicle ``v`` (a validated :class:`Vehicle`)."""
-        m, L, S, s = v.mass, v.reference_length, v.reference_area, v.sigma
-        K_b = v.CL_alpha - s * (v.Cm_alphadot + v.Cm_q)  # bracket of Eq 5
+    def derive(
+        cls,
+        m: float,
+        L: float,
+        S: float,
+        sigma: float,
+        CL_alpha: float,
+        CD: float,
+        Cm_alpha: float,
+        Cm_alphadot: float,
+        Cm_q: float,
+    ) -> VehicleConstants:
+        """The constants of a vehicle of mass ``m`` (kg), reference length ``L`` (m), area ``S``
+        (m^2), σ = mL²/I and the derivatives (per radian; rate derivatives per qL/V, α̇L/V)."""
+        K_b = CL_alpha - sigma * (Cm_alphadot + Cm_q)  # bracket of Eq 5
         h = S / (2.0 * m)
         return cls(
             m=m,
             L=L,
             S=S,
-            sigma=s,
-            CL_alpha=v.CL_alpha,
-            CD=v.CD,
-            Cm_alpha=v.Cm_alpha,
-            Cm_alphadot=v.Cm_alphadot,
-            Cm_q=v.Cm_q,
+            sigma=sigma,
+            CL_alpha=CL_alpha,
+            CD=CD,
+            Cm_alpha=Cm_alpha,
+            Cm_alphadot=Cm_alphadot,
+            Cm_q=Cm_q,
             mu_per_rho=h * L,  # Eq 7, μ/ρ
             B1=h * K_b,
-            A1=h * s * (-v.Cm_alpha) / L,
-            A2=h * h * s * v.Cm_q * v.CL_alpha,
-            A3=h * s * v.Cm_q / m,
-            A4=h * v.CL_alpha,
+            A1=h * sigma * (-Cm_alpha) / L,
+            A2=h * h * sigma * Cm_q * CL_alpha,
+            A3=h * sigma * Cm_q / m,
+            A4=h * CL_alpha,
         )
 
-
-@functools.lru_cache(maxsize=64)
-def vehicle_constants(vehicle: Vehicle) -> VehicleConstants:
-    """:meth:`VehicleConstants.of`, cached per (frozen, hashable) vehicle."""
-    return VehicleConstants.of(vehicle)
+    @staticmethod
+    def of(vehicle: Any) -> VehicleConstants:
+        """``vehicle.constants`` (the name callers used before the vehicle held them)."""
+        return vehicle.constants
 
 
 # ---------------------------------------------------------------------- Eqs 4-8 (§2)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -22,7 +23,7 @@ def rate_derivative_to_L_over_V(value: float, convention: str) -> float:
         The derivative, per radian of the rate group named by ``convention``.
     convention : {"L/V", "c/2V"}
         ``"L/V"``: already per qL/V (returned unchanged). ``"c/2V"``: per q·c̄/(2V)
-        (JSBSim, DATCOM), with L = c̄; then C(L/V) = ½·C(c̄/2V) (EQUATIONS §12).
+        (JSBSim, DATCOM), with L = c̄; then C(L/V) = ½·C(c̄/2V) (docs/equations.md §12).
 
     Returns
     -------
@@ -33,7 +34,7 @@ def rate_derivative_to_L_over_V(value: float, convention: str) -> float:
     if convention == "L/V":
         return v
     if convention == "c/2V":
-        return 0.5 * v  # EQUATIONS §12
+        return 0.5 * v  # docs/equations.md §12
     raise ValueError(
         f"rate convention must be one of {RATE_REFERENCES}, got {convention!r}; "
         "say per which rate group (qL/V or q c/2V) C_mq and C_malphadot are given"
@@ -90,17 +91,33 @@ class Vehicle:
         """σ = m L² / I (Eq 14), dimensionless."""
         return self.mass * self.reference_length**2 / self.pitch_inertia  # Eq 14
 
+    @functools.cached_property
+    def constants(self) -> kernels.VehicleConstants:
+        """The vehicle's constants regrouped for :mod:`.kernels` (Eqs 5-7), computed once."""
+        return kernels.VehicleConstants.derive(
+            m=self.mass,
+            L=self.reference_length,
+            S=self.reference_area,
+            sigma=self.sigma,
+            CL_alpha=self.CL_alpha,
+            CD=self.CD,
+            Cm_alpha=self.Cm_alpha,
+            Cm_alphadot=self.Cm_alphadot,
+            Cm_q=self.Cm_q,
+        )
+
     def mu(self, rho: ArrayLike) -> float | _checks.FloatArray:
         """μ = ρ S L / (2 m) (Eq 7), dimensionless, for density ``rho`` in kg/m^3 (> 0)."""
-        r = _checks.positive("rho", rho, "kg/m^3", "check the density source")
-        return _checks.out(kernels.mu(kernels.vehicle_constants(self), r))
+        r = _checks.density("rho", rho)
+        return _checks.out(kernels.mu(self.constants, r))
 
     @classmethod
     def from_mapping(cls, params: Mapping[str, Any]) -> Vehicle:
         """Build from the ``vehicle.*`` parameters of a vehicle file (config/vehicles/*.yaml).
 
         ``rate_reference`` (default ``"L/V"``) says per which rate group Cm_q and Cm_alphadot are
-        given; ``"c/2V"`` values are halved (EQUATIONS §12). ``name`` and unknown keys are ignored.
+        given; ``"c/2V"`` values are halved (docs/equations.md §12). ``name`` and unknown keys are
+        ignored.
         """
         missing = [f for f in VEHICLE_FIELDS if f not in params]
         if missing:
@@ -112,6 +129,13 @@ class Vehicle:
         values["Cm_q"] = rate_derivative_to_L_over_V(values["Cm_q"], conv)
         values["Cm_alphadot"] = rate_derivative_to_L_over_V(values["Cm_alphadot"], conv)
         return cls(**values)
+
+
+def constants_of(vehicle: Any) -> kernels.VehicleConstants:
+    """The kernel constants of ``vehicle``; ValueError unless it is a :class:`Vehicle`."""
+    if not isinstance(vehicle, Vehicle):
+        raise ValueError(f"vehicle must be a Vehicle, got {type(vehicle).__name__}")
+    return vehicle.constants
 
 
 # The physical keys of a vehicle file (config/vehicles/*.yaml, under ``vehicle.``): one home.

@@ -8,56 +8,35 @@ from numpy.typing import ArrayLike
 from . import _checks, kernels
 
 
+def _bcc(b: ArrayLike, c: ArrayLike, c_dot: ArrayLike):
+    """Validated b (1/s), c (1/s^2) and c_dot = dc/dt (1/s^3), each finite."""
+    return (
+        _checks.finite("b", b, "1/s"),
+        _checks.finite("c", c, "1/s^2"),
+        _checks.finite("c_dot", c_dot, "1/s^3"),
+    )
+
+
 def sonin_indicator(b: ArrayLike, c: ArrayLike, c_dot: ArrayLike):
-    """The Sonin-Pólya indicator ċ + 2bc of α̈ + bα̇ + cα = 0 (§5).
+    """The Sonin-Pólya indicator ċ + 2bc of α̈ + bα̇ + cα = 0 (§5), 1/s^3.
 
-    With c > 0 the relative maxima of |α| decrease where it is > 0 and increase where it is
-    < 0: a negative value means the envelope grows.
-
-    Parameters
-    ----------
-    b : array_like
-        1/s.
-    c : array_like
-        1/s^2.
-    c_dot : array_like
-        dc/dt, 1/s^3.
-
-    Returns
-    -------
-    float or ndarray
-        1/s^3.
+    ``b`` (1/s), ``c`` (1/s^2), ``c_dot`` (dc/dt, 1/s^3): array_like, broadcast; a float for
+    scalar inputs. With c > 0 the relative maxima of |α| decrease where the indicator is > 0
+    and increase where it is < 0: a negative value means the envelope grows.
     """
-    b = _checks.finite("b", b, "1/s")
-    c = _checks.finite("c", c, "1/s^2")
-    c_dot = _checks.finite("c_dot", c_dot, "1/s^3")
-    return _checks.out(kernels.sonin_indicator(b, c, c_dot))
+    return _checks.out(kernels.sonin_indicator(*_bcc(b, c, c_dot)))
 
 
 def envelope_rate(b: ArrayLike, c: ArrayLike, c_dot: ArrayLike):
     """WKB decay rate of the envelope r = b/2 + ċ/(4c) = (ċ + 2bc)/(4c), 1/s (§8).
 
-    r > 0: the envelope shrinks as exp(−∫r dt); r < 0: it grows.
-
-    Parameters
-    ----------
-    b : array_like
-        1/s.
-    c : array_like
-        1/s^2.
-    c_dot : array_like
-        dc/dt, 1/s^3.
-
-    Returns
-    -------
-    float, None or ndarray
-        1/s. Undefined where c <= 0 (no oscillation): None for scalar input, NaN at those
-        elements for array input (documented; every other input must be finite).
+    ``b``, ``c``, ``c_dot`` as in :func:`sonin_indicator`. r > 0: the envelope shrinks as
+    exp(−∫r dt); r < 0: it grows. Undefined where c <= 0 (no oscillation): None for scalar
+    input, NaN at those elements for array input (documented; every other input must be
+    finite).
     """
     scalar_in = all(np.ndim(a) == 0 for a in (b, c, c_dot))
-    b = _checks.finite("b", b, "1/s")
-    c = _checks.finite("c", c, "1/s^2")
-    c_dot = _checks.finite("c_dot", c_dot, "1/s^3")
+    b, c, c_dot = _bcc(b, c, c_dot)
     if scalar_in:
         return kernels.envelope_rate(float(b), float(c), float(c_dot)) if c > 0.0 else None
     b, c, c_dot = np.broadcast_arrays(b, c, c_dot)

@@ -5,7 +5,7 @@ Three kinds of check:
   both of its paths (Python floats, as the monitor's tick calls it, and numpy arrays), with the
   same None / NaN where there is no answer;
 - each kernel against an independent reference: the paper's form of the equation written out
-  here from EQUATIONS.md (the kernels regroup it), direct integration (solve_ivp DOP853), the
+  here from docs/equations.md (the kernels regroup it), direct integration (solve_ivp DOP853), the
   Sonin-Pólya energy theorem by finite differences, mpmath-checked Coulomb functions, or
   published US 1976 values. Kernels not referenced here are held by the integration tests of
   their public functions (listed in ``test_every_kernel_has_an_independent_test``);
@@ -14,7 +14,9 @@ Three kinds of check:
 
 from __future__ import annotations
 
+import ast
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -48,19 +50,19 @@ def _close(got, want, scale=None, rtol=RTOL):
     assert np.all(np.abs(got - want) <= rtol * scale), np.max(np.abs(got - want) / scale)
 
 
-# ---------------------------------------------------------------- the paper's forms (EQUATIONS)
+# ----------------------------------------------------- the paper's forms (docs/equations.md)
 def _mu_paper(v, rho):
     return rho * v.reference_area * v.reference_length / (2.0 * v.mass)  # Eq 7
 
 
 def _b_paper(v, V, rho, T):
-    """Eq 5 as printed in EQUATIONS §2."""
+    """Eq 5 as printed in docs/equations.md §2."""
     L, m, s = v.reference_length, v.mass, v.sigma
     return (V / L) * _mu_paper(v, rho) * (v.CL_alpha - s * (v.Cm_alphadot + v.Cm_q)) + T / (m * V)
 
 
 def _c_paper(v, V, rho, T, Vd, rd, Td):
-    """Eq 6 as printed in EQUATIONS §2, and the sum of the magnitudes of its terms."""
+    """Eq 6 as printed in docs/equations.md §2, and the sum of the magnitudes of its terms."""
     L, m, s, mu = v.reference_length, v.mass, v.sigma, _mu_paper(v, rho)
     terms = [
         -((V / L) ** 2) * mu * s * v.Cm_alpha,
@@ -77,8 +79,8 @@ def _c_paper(v, V, rho, T, Vd, rd, Td):
 def test_coefficients_equal_the_paper_form_of_eqs_5_to_8():
     rng = np.random.default_rng(20250101)
     for v in _vehicles(rng):
-        k = K.VehicleConstants.of(v)
-        assert K.vehicle_constants(v) == k
+        k = v.constants
+        assert K.VehicleConstants.of(v) is k and v.constants is k  # computed once per vehicle
         n = 64
         V = rng.uniform(1.0, 1.2e4, n)
         rho = 10 ** rng.uniform(-9, 0.3, n)
@@ -128,7 +130,7 @@ def test_b_and_c_equal_physics_on_arrays_and_floats():
 
 
 def _coasting_paper(v, rho0, beta, gamma0):
-    """Eqs 11-14 as printed in EQUATIONS §3."""
+    """Eqs 11-14 as printed in docs/equations.md §3."""
     L, s = v.reference_length, v.sigma
     bls = beta * L * math.sin(gamma0)
     delta0 = _mu_paper(v, rho0) / bls  # Eq 14
@@ -198,7 +200,7 @@ def test_coasting_constants_and_critical_altitudes_equal_physics_and_the_paper()
 
 
 def _acceleration_paper(v, V0, rho0, A):
-    """Eqs 24-27 and Eq 31 as printed in EQUATIONS §6 (η0 by its first form in Eq 27)."""
+    """Eqs 24-27 and Eq 31 as printed in docs/equations.md §6 (η0 by its first form in Eq 27)."""
     L, s, mu0 = v.reference_length, v.sigma, _mu_paper(v, rho0)
     g = mu0 * V0**2 / (A * L)
     b0 = g * (v.CL_alpha + v.CD - s * (v.Cm_alphadot + v.Cm_q))  # Eq 25
@@ -250,7 +252,7 @@ def test_eq30_envelope_tracks_integrated_constant_speed_peaks():
     """ln|α|/α0 = −b1 t/2 (Eq 30): the peaks of an integrated Eq 4 at constant b1, c1 sit at a
     constant ratio to it (same phase each period)."""
     v = physics.Vehicle(100.0, 7.5, 0.0314, 0.2, 12.0, 0.3, -6.0, -4.0, -40.0)
-    b1, c1 = K.constant_velocity_coefficients(K.vehicle_constants(v), 400.0, 1.0)
+    b1, c1 = K.constant_velocity_coefficients(v.constants, 400.0, 1.0)
     assert 0.0 < b1 < math.sqrt(c1)
     t = np.linspace(0.0, 6.0 / b1, 40001)
     sol = integrate(
@@ -417,7 +419,6 @@ def test_every_kernel_has_an_independent_test():
     direct integration: named here so a new kernel cannot go unnoticed."""
     held_elsewhere = {
         "lambda0_squared": "test_physics_acceleration: coulomb_solution, eq28_solution vs Eq 19",
-        "vehicle_constants": "every coefficient test above (the cache of VehicleConstants.of)",
     }
     here = {
         "mu", "a_coefficient", "b_coefficient", "c_coefficient", "level_flight_thrust",
@@ -435,3 +436,21 @@ def test_every_kernel_has_an_independent_test():
     }
     kernels.discard("VehicleConstants")
     assert kernels == here | set(held_elsewhere), kernels ^ (here | set(held_elsewhere))
+
+
+def test_kernels_know_nothing_of_the_vehicle():
+    """The kernels import nothing of physics.vehicle (no cycle): the vehicle side builds the
+    constants (Vehicle.constants) from numbers through VehicleConstants.derive."""
+    tree = ast.parse(Path(K.__file__).read_text(encoding="utf-8"))
+    imported = {
+        (n.module or "") + ":" + a.name
+        for n in ast.walk(tree)
+        if isinstance(n, ast.ImportFrom)
+        for a in n.names
+    } | {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert not any("vehicle" in name.lower() for name in imported), imported
+    v = physics.Vehicle(100.0, 7.5, 0.0314, 0.2, 12.0, 0.3, -6.0, -4.0, -40.0)
+    fields = {f: getattr(v.constants, f) for f in ("m", "L", "S", "sigma", "CL_alpha", "CD")}
+    fields |= {f: getattr(v.constants, f) for f in ("Cm_alpha", "Cm_alphadot", "Cm_q")}
+    assert K.VehicleConstants.derive(**fields) == v.constants
+    assert fields["sigma"] == v.sigma == 100.0 * 0.2**2 / 7.5  # Eq 14
