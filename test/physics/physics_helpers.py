@@ -1,17 +1,16 @@
 """Independent references for the physics tests: direct integration of the ODEs the closed forms
-solve (scipy solve_ivp, DOP853, rtol 1e-11), written here from EQUATIONS.md, not from the code."""
+solve (scipy solve_ivp, DOP853, rtol 1e-11), written here from docs/equations.md, not from the
+code. The test vehicles are in ``test/vehicles.py``."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 RTOL = 1e-11
 ATOL = 1e-14
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "config" / "vehicles"
 
 
 def integrate(fun, t_span, y0, t_eval=None, dense=False, events=None, max_step=np.inf):
@@ -70,10 +69,3 @@ def local_maxima(x, y):
     """x positions and values of the interior local maxima of y (sampled)."""
     i = np.where((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:]))[0] + 1
     return x[i], y[i]
-
-
-def vehicle_params(name):
-    import yaml
-
-    data = yaml.safe_load((CONFIG_DIR / f"{name}.yaml").read_text())
-    return data["/**"]["ros__parameters"]["vehicle"]

@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from vehicles import PROBE
 
 import pitchstab_ros.physics as P  # noqa: N812
 
-V = P.Vehicle(300.0, 36.0, 0.785, 1.0, 0.4, 1.6, -0.1, 0.0, -0.05)
+V = PROBE
 ARR3 = np.array([1000.0, 3000.0, 5000.0])
 
 # name: (function, valid positional args, [(position, argument name, domain)])

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from physics_helpers import bounded_start, eq10_rhs, integrate
 from scipy import special
+from vehicles import PROBE, SLENDER, UNSTABLE
 
 from pitchstab_ros.physics import (
-    Vehicle,
     allen_constants,
     allen_solution,
     b_coefficient,
@@ -18,9 +18,6 @@ from pitchstab_ros.physics import (
     kummer_solution,
 )
 
-PROBE = Vehicle(300.0, 36.0, 0.785, 1.0, 0.4, 1.6, -0.1, 0.0, -0.05)
-SLENDER = Vehicle(1000.0, 356.0, 0.385, 0.7, 2.0, 0.1, -0.6, -2.0, -8.0)
-UNSTABLE = Vehicle(50.0, 4.0, 0.0177, 0.15, 2.5, 0.4, 0.5, 0.0, -20.0)
 BETA = 1.0 / 7000.0
 RHO0 = 1.225
 

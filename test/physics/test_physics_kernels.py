@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from physics_helpers import bounded_start, eq10_rhs, integrate, local_maxima
 from scipy import special
+from vehicles import MISSILE
 
 from pitchstab_ros import physics
 from pitchstab_ros.physics import kernels as K  # noqa: N812
@@ -251,7 +252,7 @@ def test_constant_acceleration_and_velocity_equal_physics_and_the_paper():
 def test_eq30_envelope_tracks_integrated_constant_speed_peaks():
     """ln|α|/α0 = −b1 t/2 (Eq 30): the peaks of an integrated Eq 4 at constant b1, c1 sit at a
     constant ratio to it (same phase each period)."""
-    v = physics.Vehicle(100.0, 7.5, 0.0314, 0.2, 12.0, 0.3, -6.0, -4.0, -40.0)
+    v = MISSILE
     b1, c1 = K.constant_velocity_coefficients(v.constants, 400.0, 1.0)
     assert 0.0 < b1 < math.sqrt(c1)
     t = np.linspace(0.0, 6.0 / b1, 40001)
@@ -449,7 +450,7 @@ def test_kernels_know_nothing_of_the_vehicle():
         for a in n.names
     } | {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     assert not any("vehicle" in name.lower() for name in imported), imported
-    v = physics.Vehicle(100.0, 7.5, 0.0314, 0.2, 12.0, 0.3, -6.0, -4.0, -40.0)
+    v = MISSILE
     fields = {f: getattr(v.constants, f) for f in ("m", "L", "S", "sigma", "CL_alpha", "CD")}
     fields |= {f: getattr(v.constants, f) for f in ("Cm_alpha", "Cm_alphadot", "Cm_q")}
     assert K.VehicleConstants.derive(**fields) == v.constants

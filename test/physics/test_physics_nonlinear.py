@@ -6,17 +6,15 @@ import math
 import numpy as np
 import pytest
 from physics_helpers import integrate
+from vehicles import MISSILE, PROBE
 
 from pitchstab_ros.physics import (
-    Vehicle,
     a_coefficient,
     b_coefficient,
     c_coefficient,
     level_flight_thrust,
 )
 
-PROBE = Vehicle(300.0, 36.0, 0.785, 1.0, 0.4, 1.6, -0.1, 0.0, -0.05)
-MISSILE = Vehicle(100.0, 7.5, 0.0314, 0.2, 12.0, 0.3, -6.0, -4.0, -40.0)
 BETA, RHO0 = 1.0 / 7000.0, 1.225
 
 

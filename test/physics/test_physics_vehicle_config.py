@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 import pytest
-from physics_helpers import CONFIG_DIR, vehicle_params
+from vehicles import VEHICLES_DIR, vehicle_block
 
 from pitchstab_ros.physics import (
     Vehicle,
@@ -67,14 +67,14 @@ def test_rate_convention():
 
 
 def _constants(name, gamma_deg):
-    p = vehicle_params(name)
+    p = vehicle_block(name)
     v = Vehicle.from_mapping(p)
     return v, coasting_constants(v, RHO0, BETA, math.radians(gamma_deg))
 
 
 def test_vehicle_files_are_ros_params_with_decimal_doubles():
-    for path in sorted(CONFIG_DIR.glob("*.yaml")):
-        p = vehicle_params(path.stem)
+    for path in sorted(VEHICLES_DIR.glob("*.yaml")):
+        p = vehicle_block(path.stem)
         assert p["name"] == path.stem
         assert p["rate_reference"] in ("L/V", "c/2V")
         for k, val in p.items():

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 from physics_helpers import bounded_start, eq10_rhs, integrate, local_maxima
+from vehicles import MISSILE
 
 from pitchstab_ros.physics import (
-    Vehicle,
     b_coefficient,
     c_coefficient,
     envelope_rate,
@@ -15,8 +15,6 @@ from pitchstab_ros.physics import (
     sonin_indicator,
     wkb_envelope,
 )
-
-MISSILE = Vehicle(100.0, 7.5, 0.0314, 0.2, 12.0, 0.3, -6.0, -4.0, -40.0)
 
 
 def test_indicator_and_rate_definitions():

@@ -1,4 +1,5 @@
-"""Helpers for the sim tests: test vehicles and Eq 4 integrated along a simulated flight."""
+"""Helpers for the sim tests: Eq 4 integrated along a simulated flight (the test vehicles are in
+``test/vehicles.py``)."""
 
 from __future__ import annotations
 
@@ -6,33 +7,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from pitchstab_ros.physics.coefficients import b_coefficient, c_coefficient
-from pitchstab_ros.physics.vehicle import Vehicle
 from pitchstab_ros.sim.dynamics import FlightModel, InitialState, Trajectory, simulate
-
-# A lightly damped finned rocket (damping ratio ~0.06 at sea level, 600 m/s): many cycles.
-ROCKET = Vehicle(
-    mass=100.0,
-    pitch_inertia=75.0,
-    reference_area=0.03,
-    reference_length=3.0,
-    CL_alpha=3.0,
-    CD=0.3,
-    Cm_alpha=-1.0,
-    Cm_alphadot=-0.3,
-    Cm_q=-1.0,
-)
-# A blunt probe, k1 > 0 in descent.
-PROBE = Vehicle(
-    mass=300.0,
-    pitch_inertia=36.0,
-    reference_area=0.785,
-    reference_length=1.0,
-    CL_alpha=0.4,
-    CD=1.6,
-    Cm_alpha=-0.1,
-    Cm_alphadot=0.0,
-    Cm_q=-0.05,
-)
 
 
 def linear_alpha_along(

@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 import pytest
-from sim_helpers import PROBE, ROCKET, linear_alpha_along, nominal_and_perturbed
+from sim_helpers import linear_alpha_along, nominal_and_perturbed
+from vehicles import PROBE, ROCKET
 
 from pitchstab_ros.physics.acceleration import (
     constant_acceleration_parameters,

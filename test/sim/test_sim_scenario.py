@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 import yaml
+from vehicles import vehicle_document
 
 from pitchstab_ros import paths
 from pitchstab_ros.monitor.truth import envelope_peaks, last_zero_crossing
@@ -48,14 +49,14 @@ def test_all_shipped_scenarios_load():
 
 def test_vehicle_files_load_with_rate_conversion(tmp_path):
     _name, v = load_vehicle_file("finned_missile")
-    raw = yaml.safe_load(paths.vehicle_file("finned_missile").read_text())
+    raw = vehicle_document("finned_missile")
     p = raw["/**"]["ros__parameters"]["vehicle"]
     assert v.Cm_q == p["Cm_q"] * (0.5 if p["rate_reference"] == "c/2V" else 1.0)
     p["rate_reference"] = "c/2V"
     f = tmp_path / "half.yaml"
     f.write_text(yaml.safe_dump(raw))
     _n, half = load_vehicle_file(str(f))
-    assert half.Cm_q == pytest.approx(0.5 * v.Cm_q)  # EQUATIONS §12
+    assert half.Cm_q == pytest.approx(0.5 * v.Cm_q)  # docs/equations.md §12
 
 
 @pytest.fixture(scope="module")

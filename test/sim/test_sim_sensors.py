@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from sim_helpers import ROCKET
+from vehicles import ROCKET
 
 from pitchstab_ros.monitor.types import Signal
 from pitchstab_ros.sim.dynamics import (
