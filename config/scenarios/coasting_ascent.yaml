@@ -7,15 +7,15 @@
 # exponential divergence).
 #
 # The initial alpha and alpha_dot put the oscillation on the Y0 branch (the solution of Eq 10
-# that tends to Allen's E*Y0(z) high up, EQUATIONS section 4), whose last zero is Eq 17's
-# altitude. They come from
+# that tends to Allen's E*Y0(z) high up, docs/equations.md section 4), whose last zero is
+# Eq 17's altitude. They come from
 #   pitchstab_ros.sim.analysis.y0_branch_initial_state(vehicle, 1.225, 1/7000,
 #       radians(80), 15000.0, 1700.0, amplitude=0.1)
 # (recompute them if the vehicle file changes; test_sim_scenario checks they match). Allen's
 # E*Y0 evaluated at 15 km would not do: it solves Eq 10 only when k3 = k1^2 (here k3 - k1^2 =
-# -61), and its J0 admixture puts the last zero 1.55 km high. Any other phase moves the last zero of alpha
-# somewhere between the second Y0 zero (about 21 km below the critical altitude) and
-# shortly above it (Sturm separation, EQUATIONS section 5), so "where alpha stops
+# -61), and its J0 admixture puts the last zero 1.55 km high. Any other phase moves the last
+# zero of alpha somewhere between the second Y0 zero (about 21 km below the critical altitude) and
+# shortly above it (Sturm separation, docs/equations.md section 5), so "where alpha stops
 # oscillating" is only as sharp as the phase allows.
 #
 # Gravity is on: the path bends by about 2 deg over the flight; gravity (+0.25 km) and the

@@ -2,9 +2,10 @@
 #
 # What it shows: entry at 120 km, 6500 m/s, 20 deg down, with a 0.1 rad (5.7 deg) attitude
 # error. The pitch envelope shrinks through the upper atmosphere (c grows fast), reaches its
-# minimum at the envelope-growth altitude of the Sonin-Polya criterion (EQUATIONS section 5:
-# y* = ln(X*)/beta, 27.6 km for gamma0 = -20 deg and about 26 km for the -23 deg the path has
-# steepened to by then: the probe's C_D exceeds C_L_alpha - sigma (C_m_alphadot + C_m_q), so
+# minimum at the envelope-growth altitude of the Sonin-Polya criterion
+# (docs/equations.md section 5: y* = ln(X*)/beta, 27.6 km for gamma0 = -20 deg and about 26 km
+# for the -23 deg the path has steepened to by then: the probe's C_D exceeds
+# C_L_alpha - sigma (C_m_alphadot + C_m_q), so
 # k1 > 0 in descent) and then grows as the probe keeps descending and decelerating, until
 # gravity takes over near 18 km (the speed falls towards the terminal speed, the path
 # steepens towards vertical and the coasting theory no longer holds).

@@ -2,8 +2,8 @@
 #
 # What it shows: entry at 85 km, 6000 m/s, 60 deg down, alpha0 = 0.05 rad. Low drag and
 # strong pitch damping make k1 < 0 in descent: the envelope shrinks monotonically and there
-# is no critical altitude (EQUATIONS section 5). The pitch frequency rises from about 0.5 Hz
-# to about 6 Hz as the cone descends.
+# is no critical altitude (docs/equations.md section 5). The pitch frequency rises from about
+# 0.5 Hz to about 6 Hz as the cone descends.
 #
 # The atmosphere is the U.S. Standard Atmosphere 1976 (not exponential), so a monitor that
 # fits an exponential model to the measured density is exercised on real-shaped data.

@@ -73,6 +73,20 @@ def scalar(name: str, value: ArrayLike, unit: str = "", hint: str = "") -> float
     return float(arr.reshape(-1)[0])
 
 
+def positive_along(
+    name: str, values: FloatArray, at_name: str, at: FloatArray, purpose: str, advice: str
+) -> None:
+    """Raise ValueError at the first sample where ``values`` (of ``at``) is not > 0, saying for
+    what it must be (``purpose``) and what to do instead (``advice``)."""
+    ok = values > 0.0
+    if not np.all(ok):
+        i = int(np.argmax(~ok))
+        raise ValueError(
+            f"{name} must be > 0 for {purpose}, got {float(values[i])!r} "
+            f"at {at_name}={float(at[i])!r}; {advice}"
+        )
+
+
 def out(value: FloatArray | float) -> float | FloatArray:
     """Return a Python float for 0-d results, else the array."""
     arr = np.asarray(value, dtype=np.float64)

@@ -3,6 +3,10 @@
 With V = V0 + At, u = V/V0 and ' = d/du, Eq 4 becomes (Eq 19 in u-form)
 
     α'' + (b0 u + 1/u) α' + (c0 u² + e0 − u^{−2}) α = 0
+
+The u-form functions take ``u`` = V/V0 (array_like, > 0) and the dimensionless floats ``b0``
+(Eq 25), ``c0`` (Eq 26) and ``eta0`` (Eq 27); they return a float for scalar ``u``, else an
+ndarray (dimensionless).
 """
 
 from __future__ import annotations
@@ -50,8 +54,10 @@ def constant_acceleration_parameters(vehicle: Vehicle, V0: float, rho0: float, A
     return kernels.constant_acceleration_parameters(k, V0, rho0, A)
 
 
-def _u(u: ArrayLike) -> np.ndarray:
-    return _checks.positive("u", u, "(u = V/V0)", "the speed ratio must stay positive")
+def _u_form(u: ArrayLike, **constants: float):
+    """Validated u (> 0, array) and each of the named constants (a finite float), in order."""
+    u = _checks.positive("u", u, "(u = V/V0)", "the speed ratio must stay positive")
+    return (u, *(_checks.scalar(name, x) for name, x in constants.items()))
 
 
 def _cos_sinc(lam2: float, x: np.ndarray):
@@ -66,22 +72,8 @@ def _cos_sinc(lam2: float, x: np.ndarray):
 
 
 def envelope_constant_acceleration(u: ArrayLike, b0: float):
-    """The damping factor |α|/α0 = u^{−1} exp{−(u² − 1) b0/4} (Eq 29).
-
-    Parameters
-    ----------
-    u : array_like
-        V/V0 (> 0).
-    b0 : float
-        Eq 25.
-
-    Returns
-    -------
-    float or ndarray
-        Dimensionless.
-    """
-    u = _u(u)
-    b0 = _checks.scalar("b0", b0)
+    """The damping factor |α|/α0 = u^{−1} exp{−(u² − 1) b0/4} (Eq 29)."""
+    u, b0 = _u_form(u, b0=b0)
     return _checks.out(np.exp(kernels.log_envelope_constant_acceleration(u, b0)))
 
 
@@ -93,22 +85,8 @@ def eq28_solution(u: ArrayLike, b0: float, c0: float):
 
     When c0 <= b0²/4 (no λ0) the same expression continued to imaginary λ0 (cosh, sinh) is
     returned: it is the exact solution of the u-form with e0 = b0 there too.
-
-    Parameters
-    ----------
-    u : array_like
-        V/V0 (> 0).
-    b0, c0 : float
-        Eqs 25, 26.
-
-    Returns
-    -------
-    float or ndarray
-        α/α0, dimensionless.
     """
-    u = _u(u)
-    b0 = _checks.scalar("b0", b0)
-    c0 = _checks.scalar("c0", c0)
+    u, b0, c0 = _u_form(u, b0=b0, c0=c0)
     lam2 = kernels.lambda0_squared(b0, c0)  # Eq 24
     x = u * u - 1.0
     C, Sx = _cos_sinc(lam2, x)
@@ -123,28 +101,11 @@ def coulomb_solution(u: ArrayLike, b0: float, c0: float, eta0: float, method: st
         α/α_0 = u^{−1} e^{−(u^2−1) b_0/4} \\{[h G_0(η_0,λ_0) − G_0'(η_0,λ_0)] F_0(η_0,p)
                 + [F_0'(η_0,λ_0) − h F_0(η_0,λ_0)] G_0(η_0,p)\\}
 
-    with p = λ0 u², h = (1 + b0/2)/(2λ0), the Coulomb functions of order 0 and e0 = b0 − 8λ0η0.
-
-    Parameters
-    ----------
-    u : array_like
-        V/V0 (> 0).
-    b0, c0 : float
-        Eqs 25, 26; c0 > b0²/4 is required (λ0 exists).
-    eta0 : float
-        Eq 27.
-    method : {"fast", "mpmath"}
-        Coulomb functions from :func:`coulomb_fg` (fast, ~1e-12) or mpmath (reference, ms a point).
-
-    Returns
-    -------
-    float or ndarray
-        α/α0, dimensionless.
+    with p = λ0 u², h = (1 + b0/2)/(2λ0), the Coulomb functions of order 0 and e0 = b0 − 8λ0η0;
+    c0 > b0²/4 is required (λ0 exists). ``method``: the Coulomb functions from
+    :func:`coulomb_fg` (``"fast"``, ~1e-12) or mpmath (``"mpmath"``, reference, ms a point).
     """
-    u = _u(u)
-    b0 = _checks.scalar("b0", b0)
-    c0 = _checks.scalar("c0", c0)
-    eta0 = _checks.scalar("eta0", eta0)
+    u, b0, c0, eta0 = _u_form(u, b0=b0, c0=c0, eta0=eta0)
     lam2 = kernels.lambda0_squared(b0, c0)  # Eq 24
     if lam2 <= 0.0:
         raise ValueError(

@@ -250,13 +250,14 @@ def coasting_wkb_envelope(Y: ArrayLike, k1: float, k2: float, k3: float):
     k2 = _checks.scalar("k2", k2)
     k3 = _checks.scalar("k3", k3)
     lnE, Q = kernels.coasting_log_envelope(np.exp(-Y), k1, k2, k3)
-    if not np.all(Q > 0.0):
-        i = int(np.argmax(~(Q > 0.0)))
-        raise ValueError(
-            f"(k1+k2)e^-Y + (k3-k1^2)e^-2Y must be > 0 for the WKB envelope of Eq 10, got "
-            f"{float(Q[i])!r} at Y={float(Y[i])!r}; Eq 10 does not oscillate there: use "
-            "allen_solution or kummer_solution"
-        )
+    _checks.positive_along(
+        "(k1+k2)e^-Y + (k3-k1^2)e^-2Y",
+        Q,
+        "Y",
+        Y,
+        "the WKB envelope of Eq 10",
+        "Eq 10 does not oscillate there: use allen_solution or kummer_solution",
+    )
     rel = np.exp(lnE - lnE[0])  # §7
     if not np.all(np.isfinite(rel)):
         raise ValueError(

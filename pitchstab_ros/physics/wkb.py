@@ -91,11 +91,12 @@ def wkb_envelope(t: ArrayLike, b: ArrayLike, c: ArrayLike, b_dot: ArrayLike | No
         bd = np.broadcast_to(_checks.finite("b_dot", b_dot, "1/s^2"), t.shape)
         omega2 = kernels.liouville_omega2(b, c, bd)
         label = "Omega^2 = c - b^2/4 - b_dot/2"
-    if not np.all(omega2 > 0.0):
-        i = int(np.argmax(~(omega2 > 0.0)))
-        raise ValueError(
-            f"{label} must be > 0 for the WKB envelope, got {float(omega2[i])!r} "
-            f"at t={float(t[i])!r}; "
-            "the motion is not oscillatory there: use the exact solutions or the c <= 0 check"
-        )
+    _checks.positive_along(
+        label,
+        omega2,
+        "t",
+        t,
+        "the WKB envelope",
+        "the motion is not oscillatory there: use the exact solutions or the c <= 0 check",
+    )
     return np.exp(kernels.wkb_log_envelope(t, b, omega2))

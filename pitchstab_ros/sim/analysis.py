@@ -26,8 +26,9 @@ from pitchstab_ros.physics.coefficients import b_coefficient, c_coefficient
 from pitchstab_ros.physics.critical import critical_altitude_ascent, critical_altitude_descent
 from pitchstab_ros.physics.vehicle import Vehicle
 
-from .dynamics import ExponentialAtmosphere, Trajectory
+from .atmospheres import ExponentialAtmosphere
 from .scenario import Scenario
+from .trajectory import Trajectory
 
 NAN = math.nan
 
@@ -224,7 +225,7 @@ def y0_branch_initial_state(
     ``basis``:
 
     - ``"allen"``: Allen's E·Y0(z) evaluated at ``altitude0``. It solves Eq 10 only when
-      k3 = k1² (EQUATIONS §4): for the shipped finned missile (k3 − k1² = −61) it starts the
+      k3 = k1² (docs/equations.md §4): for the shipped finned missile (k3 − k1² = −61) it starts the
       flight with a J0 admixture that puts the last zero of α 1.55 km *above* Eq 17 even in the
       linear, gravity-free limit;
     - ``"exact"`` (default, the shipped scenario's values come from it): the solution of Eq 10

@@ -22,7 +22,8 @@ from numpy.typing import NDArray
 
 from pitchstab_ros.monitor.types import Sample, Signal
 
-from .dynamics import SimulationError, Trajectory
+from .state import SimulationError, require_positive
+from .trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 
@@ -56,8 +57,7 @@ class SensorSpec:
     noise_relative: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0.0):
-            raise SimulationError(f"rate_hz must be > 0 Hz, got {self.rate_hz!r}")
+        require_positive("rate_hz", self.rate_hz, "Hz")
         for name in ("noise_std", "noise_relative"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):

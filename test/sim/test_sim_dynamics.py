@@ -1,7 +1,7 @@
 """The nonlinear simulator (Eqs 1-3) against the linear theory and its exact closed forms.
 
 With g = 0 the linear equation (4) is the small-α limit of Eqs (1)-(3) about the straight path
-(EQUATIONS §2, §11): along the nominal path the difference is second order in α0 (it shrinks
+(docs/equations.md §2, §11): along the nominal path the difference is second order in α0 (it shrinks
 about 100 times when α0 shrinks 10 times). The closed forms (Eqs 23, 30, the Kummer solution of
 Eq 10) are exact solutions of Eq 4 for their flights, so the simulator must approach them the
 same way.
@@ -63,7 +63,7 @@ def test_linear_theory_difference_is_second_order(flight):
         assert np.max(np.abs(lin)) > 0.5 * alpha0  # it oscillates, it is not all zero
         rel.append(np.max(np.abs(disturbed.alpha(T_EVAL) - lin)) / alpha0)
     print(f"{flight}: |nonlinear - Eq 4|/alpha0 = {rel[0]:.3e} (0.01), {rel[1]:.3e} (0.001)")
-    assert rel[0] < 1e-3  # EQUATIONS §11: about 1e-5..1e-3 of alpha0 at alpha0 = 0.01
+    assert rel[0] < 1e-3  # docs/equations.md §11: about 1e-5..1e-3 of alpha0 at alpha0 = 0.01
     # Absolute difference ∝ alpha0²: ratio of absolute errors ~100 (first order would be 10,
     # third order 1000).
     assert 50.0 < 10.0 * rel[0] / rel[1] < 200.0

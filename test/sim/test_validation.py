@@ -28,7 +28,7 @@ UNSTABLE = "unstable_body"  # C_m_alpha > 0
 # -- tolerances --------------------------------------------------------------------------------
 # The monitor's forecast is the straight-path theory (§3, §5) at the path angle it estimates
 # (asin(ẏ/V)). On the real, gravity-curved path the envelope against altitude shifts by 0.1-6 %
-# (EQUATIONS §11). At the first WARN the probe is still at its entry angle (-20.6 deg) while
+# (docs/equations.md §11). At the first WARN the probe is still at its entry angle (-20.6 deg) while
 # gravity steepens its path to -23 deg by the turn, so the forecast is high; measured over
 # seeds 0-19: +0.5 to +1.5 km (+1.6 to +4.7 %), seed 7: +1.38 km (+4.4 %). Gravity-free
 # (g = 0), the same flight gives -0.2 to +0.5 km. A factor or sign error in X* (2k1 for 4k1:
