@@ -28,7 +28,7 @@ from pitchstab_ros.physics.vehicle import Vehicle
 
 from .atmospheres import ExponentialAtmosphere
 from .scenario import Scenario
-from .trajectory import Trajectory
+from .trajectory import Trajectory, TrajectorySamples
 
 NAN = math.nan
 
@@ -97,48 +97,90 @@ def summarize(
     """Truth and theory facts of ``traj`` (flown from ``scenario``), sampled at ``rate_hz``;
     ``warn_time_s`` (s) is the monitor's ``warnings.warn_time_s`` (default 30 s).
     """
-    veh = scenario.vehicle
     t = np.arange(0.0, traj.t_end, 1.0 / rate_hz)
     s = traj.sample(t)
+    critical = _critical_altitudes(scenario)
+    return FlightSummary(
+        name=scenario.name,
+        t_end=traj.t_end,
+        stop_reason=traj.stop_reason,
+        altitude_start=float(s.altitude[0]),
+        altitude_end=float(traj.altitude(traj.t_end)),
+        V_start=float(s.V[0]),
+        V_end=float(traj.velocity(traj.t_end)),
+        **critical,
+        **_critical_met(scenario, t, s, critical, rate_hz, warn_time_s),
+        **_truth_facts(traj, t, s),
+        **_theory_facts(scenario.vehicle, traj, t, s),
+    )
 
-    # Theory: critical altitudes for the initial path angle (exponential atmosphere).
+
+_CRITICAL_KEYS = ("critical_altitude_descent", "critical_altitude_ascent")
+
+
+def _critical_altitudes(scenario: Scenario) -> dict[str, float]:
+    """Theory: the critical altitudes (m) for the initial path angle and k1, k2, k3 (exponential
+    atmosphere only; NaN otherwise)."""
     yd = ya = k1 = k2 = k3 = NAN
     atm = scenario.model.atmosphere
     g0 = scenario.initial.gamma0
     if isinstance(atm, ExponentialAtmosphere) and atm.beta > 0.0 and abs(math.sin(g0)) > 1e-6:
-        k1, k2, k3, _d0 = (float(x) for x in coasting_constants(veh, atm.rho0, atm.beta, g0))
+        consts = coasting_constants(scenario.vehicle, atm.rho0, atm.beta, g0)
+        k1, k2, k3, _d0 = (float(x) for x in consts)
         if g0 < 0.0:
             yd = _num(critical_altitude_descent(k1, k2, k3, atm.beta))
         else:
             ya = _num(critical_altitude_ascent(k1, k2, atm.beta))
+    return {
+        "critical_altitude_descent": yd,
+        "critical_altitude_ascent": ya,
+        "k1": k1,
+        "k2": k2,
+        "k3": k3,
+    }
 
-    # Where y(t) first reaches y*(θ(t)), the critical altitude for the present path angle.
+
+def _critical_met(
+    scenario: Scenario,
+    t: np.ndarray,
+    s: TrajectorySamples,
+    critical: dict[str, float],
+    rate_hz: float,
+    warn_time_s: float,
+) -> dict[str, float]:
+    """Where y(t) first reaches y*(θ(t)), the critical altitude for the present path angle, and
+    where it first comes within ``warn_time_s`` of it (NaN where never)."""
     y_met = warn_t = warn_y = NAN
-    if math.isfinite(yd) or math.isfinite(ya):
-        th = np.clip(s.theta, -0.5 * math.pi, 0.5 * math.pi)
-        ok = np.abs(np.sin(th)) > 1e-6
-        y_star = np.full_like(th, NAN)
-        for j in np.flatnonzero(ok)[:: max(1, int(rate_hz / 20))]:  # 20 Hz is plenty
-            kk = coasting_constants(veh, atm.rho0, atm.beta, float(th[j]))
-            f = critical_altitude_descent if th[j] < 0 else critical_altitude_ascent
-            args = kk[:3] if th[j] < 0 else kk[:2]
-            y_star[j] = _num(f(*args, atm.beta))
-        have = np.isfinite(y_star)
-        gap = s.altitude[have] - y_star[have]
-        cross = np.flatnonzero(np.sign(gap[1:]) != np.sign(gap[:-1]))
-        if cross.size:
-            y_met = float(s.altitude[have][cross[0] + 1])
-        y_dot = s.V * np.sin(s.theta)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_to = (y_star - s.altitude) / y_dot  # > 0 while it is still ahead
-        near = have & (t_to >= 0.0) & (t_to < warn_time_s)
-        if np.any(near):
-            j = int(np.argmax(near))
-            warn_t, warn_y = float(t[j]), float(s.altitude[j])
+    if not any(math.isfinite(critical[k]) for k in _CRITICAL_KEYS):
+        return {"critical_altitude_met": y_met, "warn_t": warn_t, "warn_altitude": warn_y}
+    atm = scenario.model.atmosphere
+    th = np.clip(s.theta, -0.5 * math.pi, 0.5 * math.pi)
+    ok = np.abs(np.sin(th)) > 1e-6
+    y_star = np.full_like(th, NAN)
+    for j in np.flatnonzero(ok)[:: max(1, int(rate_hz / 20))]:  # 20 Hz is plenty
+        kk = coasting_constants(scenario.vehicle, atm.rho0, atm.beta, float(th[j]))
+        f = critical_altitude_descent if th[j] < 0 else critical_altitude_ascent
+        args = kk[:3] if th[j] < 0 else kk[:2]
+        y_star[j] = _num(f(*args, atm.beta))
+    have = np.isfinite(y_star)
+    gap = s.altitude[have] - y_star[have]
+    cross = np.flatnonzero(np.sign(gap[1:]) != np.sign(gap[:-1]))
+    if cross.size:
+        y_met = float(s.altitude[have][cross[0] + 1])
+    y_dot = s.V * np.sin(s.theta)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_to = (y_star - s.altitude) / y_dot  # > 0 while it is still ahead
+    near = have & (t_to >= 0.0) & (t_to < warn_time_s)
+    if np.any(near):
+        j = int(np.argmax(near))
+        warn_t, warn_y = float(t[j]), float(s.altitude[j])
+    return {"critical_altitude_met": y_met, "warn_t": warn_t, "warn_altitude": warn_y}
 
-    # Truth: envelope turn, last zero crossing. The amplitude of each cycle is the mean of two
-    # successive half-cycle peaks, so a slow offset of α (the path bending under gravity)
-    # does not make the peak sequence zig-zag.
+
+def _truth_facts(traj: Trajectory, t: np.ndarray, s: TrajectorySamples) -> dict[str, float]:
+    """Truth: envelope turn, last zero crossing, largest |α|. The amplitude of each cycle is the
+    mean of two successive half-cycle peaks, so a slow offset of α (the path bending under
+    gravity) does not make the peak sequence zig-zag."""
     tp, ap = cycle_envelope(t, s.alpha)
     i = envelope_turn_index(ap)
     turn_t = turn_y = growth = NAN
@@ -147,9 +189,21 @@ def summarize(
         turn_y = float(traj.altitude(turn_t))
         growth = float(np.max(ap[i:]) / ap[i])
     lz = last_zero_crossing(t, s.alpha)
-    lz_y = float(traj.altitude(lz)) if lz is not None else NAN
+    return {
+        "envelope_turn_t": turn_t,
+        "envelope_turn_altitude": turn_y,
+        "envelope_turn_growth": growth,
+        "last_zero_t": _num(lz),
+        "last_zero_altitude": float(traj.altitude(lz)) if lz is not None else NAN,
+        "alpha_max": float(np.max(np.abs(s.alpha))),
+    }
 
-    # Theory along the true state (what perfect measurements would give).
+
+def _theory_facts(
+    veh: Vehicle, traj: Trajectory, t: np.ndarray, s: TrajectorySamples
+) -> dict[str, float]:
+    """Theory along the true state (what perfect measurements would give): the Sonin indicator's
+    sign changes (§5), where c <= 0, the pitch frequency range and the least effective damping."""
     b = np.asarray(b_coefficient(veh, s.V, s.rho, s.T))
     c = np.asarray(c_coefficient(veh, s.V, s.rho, s.T, s.V_dot, s.rho_dot, s.T_dot))
     c_dot = np.gradient(c, t)
@@ -161,48 +215,24 @@ def summarize(
         later = t > neg_t + 1.0
         again_t = _first_sustained(t, (sonin > 0.0) & later, hold=2.0)
     cpos = c > 0.0
-    c_bad_t = float(t[np.argmax(~cpos)]) if np.any(~cpos) else NAN
     f_hz = np.sqrt(c[cpos]) / (2.0 * math.pi)
     zeta = np.full_like(c, np.inf)
     zeta[cpos] = kernels.envelope_rate(b[cpos], c[cpos], c_dot[cpos]) / np.sqrt(c[cpos])
     zeta[~skip] = np.inf
     k = int(np.argmin(zeta))
     zmin = float(zeta[k]) if math.isfinite(zeta[k]) else NAN
-
-    return FlightSummary(
-        name=scenario.name,
-        t_end=traj.t_end,
-        stop_reason=traj.stop_reason,
-        altitude_start=float(s.altitude[0]),
-        altitude_end=float(traj.altitude(traj.t_end)),
-        V_start=float(s.V[0]),
-        V_end=float(traj.velocity(traj.t_end)),
-        critical_altitude_descent=yd,
-        critical_altitude_ascent=ya,
-        critical_altitude_met=y_met,
-        warn_t=warn_t,
-        warn_altitude=warn_y,
-        k1=k1,
-        k2=k2,
-        k3=k3,
-        envelope_turn_t=turn_t,
-        envelope_turn_altitude=turn_y,
-        envelope_turn_growth=growth,
-        last_zero_t=_num(lz),
-        last_zero_altitude=lz_y,
-        alpha_max=float(np.max(np.abs(s.alpha))),
-        sonin_negative_t=neg_t,
-        sonin_negative_altitude=float(traj.altitude(neg_t)) if math.isfinite(neg_t) else NAN,
-        sonin_positive_again_t=again_t,
-        sonin_positive_again_altitude=(
-            float(traj.altitude(again_t)) if math.isfinite(again_t) else NAN
-        ),
-        c_nonpositive_t=c_bad_t,
-        pitch_frequency_min=float(np.min(f_hz)) if f_hz.size else NAN,
-        pitch_frequency_max=float(np.max(f_hz)) if f_hz.size else NAN,
-        min_effective_damping_ratio=zmin,
-        min_effective_damping_ratio_t=float(t[k]) if math.isfinite(zmin) else NAN,
-    )
+    altitude = lambda tt: float(traj.altitude(tt)) if math.isfinite(tt) else NAN  # noqa: E731
+    return {
+        "sonin_negative_t": neg_t,
+        "sonin_negative_altitude": altitude(neg_t),
+        "sonin_positive_again_t": again_t,
+        "sonin_positive_again_altitude": altitude(again_t),
+        "c_nonpositive_t": float(t[np.argmax(~cpos)]) if np.any(~cpos) else NAN,
+        "pitch_frequency_min": float(np.min(f_hz)) if f_hz.size else NAN,
+        "pitch_frequency_max": float(np.max(f_hz)) if f_hz.size else NAN,
+        "min_effective_damping_ratio": zmin,
+        "min_effective_damping_ratio_t": float(t[k]) if math.isfinite(zmin) else NAN,
+    }
 
 
 def y0_branch_initial_state(
