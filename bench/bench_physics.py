@@ -9,11 +9,18 @@ from __future__ import annotations
 
 import math
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "physics"))
+
+from physics_helpers import bounded_start, local_maxima
+from physics_helpers import eq10_rhs as eq10
 
 from pitchstab_ros.physics import (
     Vehicle,
@@ -49,31 +56,6 @@ def median_time(fn, repeats: int, before=None) -> float:
 
 def ivp(fun, span, y0, **kw):
     return solve_ivp(fun, span, y0, method="DOP853", rtol=RTOL, atol=ATOL, **kw)
-
-
-def eq10(k1, k2, k3):
-    def f(Y, s):
-        x = math.exp(-Y)
-        return [s[1], -2.0 * k1 * x * s[1] - (k2 * x + k3 * x * x) * s[0]]
-
-    return f
-
-
-def bounded_start(k1, k2, k3):
-    s = 1e-3 / max(abs(k1), abs(k2), math.sqrt(abs(k3)), 1.0)
-    a = [1.0, -k2]
-    for n in range(1, 30):
-        a.append(((2.0 * k1 * n - k2) * a[n] - k3 * a[n - 1]) / (n + 1) ** 2)
-    return (
-        -math.log(s),
-        sum(c * s**n for n, c in enumerate(a)),
-        -sum(n * c * s**n for n, c in enumerate(a)),
-    )
-
-
-def local_max(x, y):
-    i = np.where((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:]))[0] + 1
-    return x[i], y[i]
 
 
 ROWS: list[tuple[str, int, float, float, str]] = []
@@ -112,7 +94,7 @@ def bench_wkb():
     assert abs(rhs(1.0, [0.0, 1.0])[1] + coeffs(1.0)[0]) < 1e-9
     tf = np.linspace(0.0, 5.0, 20001)
     sol = ivp(rhs, (0.0, 5.0), [1.0, 0.0], t_eval=tf)
-    tp, peaks = local_max(tf, np.abs(sol.y[0]))
+    tp, peaks = local_maxima(tf, np.abs(sol.y[0]))
     t_ivp = median_time(lambda: ivp(rhs, (0.0, 5.0), [1.0, 0.0], t_eval=t), 3)
     for label, kw in (("WKB envelope (simple)", {}), ("WKB envelope (Liouville)", {"b_dot": bd})):
         env = wkb_envelope(t, b, c, **kw)

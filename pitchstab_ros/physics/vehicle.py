@@ -94,17 +94,7 @@ class Vehicle:
     @functools.cached_property
     def constants(self) -> kernels.VehicleConstants:
         """The vehicle's constants regrouped for :mod:`.kernels` (Eqs 5-7), computed once."""
-        return kernels.VehicleConstants.derive(
-            m=self.mass,
-            L=self.reference_length,
-            S=self.reference_area,
-            sigma=self.sigma,
-            CL_alpha=self.CL_alpha,
-            CD=self.CD,
-            Cm_alpha=self.Cm_alpha,
-            Cm_alphadot=self.Cm_alphadot,
-            Cm_q=self.Cm_q,
-        )
+        return _derive_constants(self)
 
     def mu(self, rho: ArrayLike) -> float | _checks.FloatArray:
         """μ = ρ S L / (2 m) (Eq 7), dimensionless, for density ``rho`` in kg/m^3 (> 0)."""
@@ -129,6 +119,23 @@ class Vehicle:
         values["Cm_q"] = rate_derivative_to_L_over_V(values["Cm_q"], conv)
         values["Cm_alphadot"] = rate_derivative_to_L_over_V(values["Cm_alphadot"], conv)
         return cls(**values)
+
+
+@functools.lru_cache(maxsize=64)
+def _derive_constants(v: Vehicle) -> kernels.VehicleConstants:
+    """:meth:`kernels.VehicleConstants.derive` of a (frozen, hashable) vehicle, shared by equal
+    vehicles."""
+    return kernels.VehicleConstants.derive(
+        m=v.mass,
+        L=v.reference_length,
+        S=v.reference_area,
+        sigma=v.sigma,
+        CL_alpha=v.CL_alpha,
+        CD=v.CD,
+        Cm_alpha=v.Cm_alpha,
+        Cm_alphadot=v.Cm_alphadot,
+        Cm_q=v.Cm_q,
+    )
 
 
 def constants_of(vehicle: Any) -> kernels.VehicleConstants:

@@ -77,18 +77,24 @@ def _c_paper(v, V, rho, T, Vd, rd, Td):
     return sum(terms), sum(np.abs(t) for t in terms)
 
 
+def _random_states(rng: np.random.Generator, n: int = 64):
+    """n random (V, rho, T, V_dot, rho_dot, T_dot), SI, over the whole flight envelope; T and
+    T_dot are 0 in some (the kernels skip their terms then)."""
+    V = rng.uniform(1.0, 1.2e4, n)
+    rho = 10 ** rng.uniform(-9, 0.3, n)
+    T = np.where(rng.random(n) < 0.3, 0.0, rng.uniform(-1e3, 1e7, n))
+    Vd = rng.normal(0, 200, n)
+    rd = rho * rng.normal(0, 1.0, n)
+    Td = np.where(rng.random(n) < 0.5, 0.0, rng.normal(0, 1e5, n))
+    return V, rho, T, Vd, rd, Td
+
+
 def test_coefficients_equal_the_paper_form_of_eqs_5_to_8():
     rng = np.random.default_rng(20250101)
     for v in _vehicles(rng):
         k = v.constants
         assert K.VehicleConstants.of(v) is k and v.constants is k  # computed once per vehicle
-        n = 64
-        V = rng.uniform(1.0, 1.2e4, n)
-        rho = 10 ** rng.uniform(-9, 0.3, n)
-        T = np.where(rng.random(n) < 0.3, 0.0, rng.uniform(-1e3, 1e7, n))
-        Vd = rng.normal(0, 200, n)
-        rd = rho * rng.normal(0, 1.0, n)
-        Td = np.where(rng.random(n) < 0.5, 0.0, rng.normal(0, 1e5, n))
+        V, rho, T, Vd, rd, Td = _random_states(rng)
         _close(K.mu(k, rho), _mu_paper(v, rho))
         _close(K.b_coefficient(k, V, rho, T), _b_paper(v, V, rho, T))
         want, scale = _c_paper(v, V, rho, T, Vd, rd, Td)  # c may cancel between its terms
@@ -106,13 +112,7 @@ def test_b_and_c_equal_physics_on_arrays_and_floats():
     rng = np.random.default_rng(20250102)
     for v in _vehicles(rng):
         k = K.VehicleConstants.of(v)
-        n = 64
-        V = rng.uniform(1.0, 1.2e4, n)
-        rho = 10 ** rng.uniform(-9, 0.3, n)
-        T = np.where(rng.random(n) < 0.3, 0.0, rng.uniform(-1e3, 1e7, n))
-        Vd = rng.normal(0, 200, n)
-        rd = rho * rng.normal(0, 1.0, n)
-        Td = np.where(rng.random(n) < 0.5, 0.0, rng.normal(0, 1e5, n))
+        V, rho, T, Vd, rd, Td = _random_states(rng)
         _close(K.b_coefficient(k, V, rho, T), physics.b_coefficient(v, V, rho, T))
         _, scale = _c_paper(v, V, rho, T, Vd, rd, Td)
         want = physics.c_coefficient(v, V, rho, T, Vd, rd, Td)
