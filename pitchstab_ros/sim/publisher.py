@@ -15,25 +15,31 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 
+from pitchstab_ros.bag import QosProfile
+
 from .timeline import TOPICS, Recorder, Step, topic_names
 
 NODE_NAME = "pitchstab_sim"
 
-QOS = {
-    # docs/interface.md: inputs are sensor data, best effort, keep last 10.
-    "sensor": QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=10,
-        reliability=ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.VOLATILE,
-    ),
-    "reliable": QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=10,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-    ),
-}
+
+def rclpy_qos(p: QosProfile) -> QoSProfile:
+    """The rclpy profile of a bag QoS profile (history, depth, reliability, durability), so the
+    node offers exactly what the bag records (docs/interface.md: inputs are sensor data, best
+    effort, keep last 10; truth and /clock reliable)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if p.history == "keep_all" else HistoryPolicy.KEEP_LAST,
+        depth=p.depth,
+        reliability=(
+            ReliabilityPolicy.BEST_EFFORT
+            if p.reliability == "best_effort"
+            else ReliabilityPolicy.RELIABLE
+        ),
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL
+            if p.durability == "transient_local"
+            else DurabilityPolicy.VOLATILE
+        ),
+    )
 
 
 class SimNode(Node):
@@ -66,7 +72,7 @@ class SimNode(Node):
         self.done = Future()
         self.pubs = {
             k: self.create_publisher(
-                ClockMsg if k == "clock" else Float64, TOPICS[k].name, QOS[TOPICS[k].qos]
+                ClockMsg if k == "clock" else Float64, TOPICS[k].name, rclpy_qos(TOPICS[k].bag_qos)
             )
             for k in ("clock", *keys)
         }

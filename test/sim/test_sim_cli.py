@@ -17,3 +17,18 @@ def test_without_ros_args_nothing_is_split():
 
 def test_old_module_name_runs_the_same_cli():
     assert node.main is cli.main
+
+
+def test_the_node_offers_the_qos_the_bag_records():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    from pitchstab_ros.bag import QOS_LATCHED, QOS_RELIABLE, QOS_SENSOR_DATA
+    from pitchstab_ros.sim.publisher import rclpy_qos
+
+    sensor, reliable, latched = (rclpy_qos(p) for p in (QOS_SENSOR_DATA, QOS_RELIABLE, QOS_LATCHED))
+    assert sensor.reliability == ReliabilityPolicy.BEST_EFFORT
+    assert reliable.reliability == latched.reliability == ReliabilityPolicy.RELIABLE
+    assert sensor.durability == reliable.durability == DurabilityPolicy.VOLATILE
+    assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert {q.history for q in (sensor, reliable, latched)} == {HistoryPolicy.KEEP_LAST}
+    assert (sensor.depth, reliable.depth, latched.depth) == (10, 10, 1)
