@@ -6,20 +6,10 @@ Every public function validates its arguments here: a non-finite or out-of-range
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
-
-
-def _show(value: Any) -> str:
-    """Short text of a bad value (the first offending element of an array)."""
-    arr = np.asarray(value)
-    if arr.ndim == 0:
-        return repr(arr.item())
-    return f"array with element {arr.reshape(-1)[0]!r} (shape {arr.shape})"
 
 
 def as_array(name: str, value: ArrayLike, unit: str = "", hint: str = "") -> FloatArray:
@@ -65,12 +55,36 @@ def nonzero(name: str, value: ArrayLike, unit: str = "", hint: str = "") -> Floa
     return arr
 
 
+def density(name: str, value: ArrayLike) -> FloatArray:
+    """A density, kg/m^3: finite and > 0 everywhere."""
+    return positive(name, value, "kg/m^3", "check the density source")
+
+
+def speed(name: str, value: ArrayLike) -> FloatArray:
+    """A flight speed, m/s: finite and > 0 everywhere."""
+    return positive(name, value, "m/s", "the linear theory needs a moving vehicle")
+
+
 def scalar(name: str, value: ArrayLike, unit: str = "", hint: str = "") -> float:
     """A finite Python float (rejects arrays with more than one element)."""
     arr = as_array(name, value, unit, hint)
     if arr.size != 1:
         raise ValueError(f"{name} must be a single number, got shape {arr.shape}")
     return float(arr.reshape(-1)[0])
+
+
+def positive_along(
+    name: str, values: FloatArray, at_name: str, at: FloatArray, purpose: str, advice: str
+) -> None:
+    """Raise ValueError at the first sample where ``values`` (of ``at``) is not > 0, saying for
+    what it must be (``purpose``) and what to do instead (``advice``)."""
+    ok = values > 0.0
+    if not np.all(ok):
+        i = int(np.argmax(~ok))
+        raise ValueError(
+            f"{name} must be > 0 for {purpose}, got {float(values[i])!r} "
+            f"at {at_name}={float(at[i])!r}; {advice}"
+        )
 
 
 def out(value: FloatArray | float) -> float | FloatArray:

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 import yaml
+from vehicles import vehicle_document
 
 from pitchstab_ros import paths
 from pitchstab_ros.monitor.truth import envelope_peaks, last_zero_crossing
@@ -48,14 +49,14 @@ def test_all_shipped_scenarios_load():
 
 def test_vehicle_files_load_with_rate_conversion(tmp_path):
     _name, v = load_vehicle_file("finned_missile")
-    raw = yaml.safe_load(paths.vehicle_file("finned_missile").read_text())
+    raw = vehicle_document("finned_missile")
     p = raw["/**"]["ros__parameters"]["vehicle"]
     assert v.Cm_q == p["Cm_q"] * (0.5 if p["rate_reference"] == "c/2V" else 1.0)
     p["rate_reference"] = "c/2V"
     f = tmp_path / "half.yaml"
     f.write_text(yaml.safe_dump(raw))
     _n, half = load_vehicle_file(str(f))
-    assert half.Cm_q == pytest.approx(0.5 * v.Cm_q)  # EQUATIONS §12
+    assert half.Cm_q == pytest.approx(0.5 * v.Cm_q)  # docs/equations.md §12
 
 
 @pytest.fixture(scope="module")
@@ -214,8 +215,13 @@ def test_both_q0_and_alpha_dot0_is_an_error():
 
 def test_unreadable_files(tmp_path):
     f = tmp_path / "broken.yaml"
+    f.write_bytes(b"name: \xff\xfe\n")  # not UTF-8
+    with pytest.raises(ScenarioError, match=r"broken\.yaml: cannot read the scenario \("):
+        load_scenario(str(f))
     f.write_text("initial: [unclosed\n")
-    with pytest.raises(ScenarioError, match=r"broken\.yaml: cannot read"):
+    with pytest.raises(
+        ScenarioError, match=r"broken\.yaml: the scenario is not valid YAML at line 2, column 1 "
+    ):
         load_scenario(str(f))
     f.write_text("- just\n- a list\n")
     with pytest.raises(ScenarioError, match="must be a YAML mapping"):
