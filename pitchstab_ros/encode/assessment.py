@@ -1,0 +1,59 @@
+"""The CDR bytes of every output topic of an assessment: what the node publishes and the replay
+writes (pure: no rclpy, no rosbags).
+
+The fields come from :mod:`pitchstab_ros.monitor.outputs` (the one home of their content);
+this module only lays them out. The topics are named by the shells, which add the topic to an
+:class:`~pitchstab_ros.encode.EncodeError`'s field.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from pitchstab_ros.monitor import Assessment, StatusFields, multiarray_fields
+from pitchstab_ros.monitor.types import COEFFICIENT_LABELS, FORECAST_LABELS
+
+from .arrays import MultiArrayEncoder
+from .envelope import EnvelopeEncoder
+from .status import encode_diagnostic_array, encode_status
+
+__all__ = ["AssessmentEncoder"]
+
+
+class AssessmentEncoder:
+    """Encoders of one publisher set (the node's, or one output bag's), with their buffers.
+
+    ``~/warning`` is :meth:`status`, ``~/coefficients`` :meth:`coefficients`, ``~/forecast``
+    :meth:`forecast`, ``~/envelope`` :meth:`envelope`, ``/diagnostics`` :meth:`diagnostics`.
+    Every method returns ``bytes`` (the encapsulation header included) that rclpy's
+    ``Publisher.publish`` and the bag writer's ``write_serialized`` take as they are.
+    """
+
+    def __init__(self) -> None:
+        self._coefficients = MultiArrayEncoder(
+            ",".join(COEFFICIENT_LABELS), len(COEFFICIENT_LABELS)
+        )
+        self._forecast = MultiArrayEncoder(",".join(FORECAST_LABELS), len(FORECAST_LABELS))
+        self._envelope = EnvelopeEncoder()
+
+    @staticmethod
+    def status(fields: StatusFields, hardware_id: str = "") -> bytes:
+        """diagnostic_msgs/msg/DiagnosticStatus (``hardware_id`` when ``fields`` has none)."""
+        return encode_status(fields, hardware_id)
+
+    def coefficients(self, a: Assessment) -> bytes:
+        """std_msgs/msg/Float64MultiArray of :data:`COEFFICIENT_LABELS`."""
+        return self._coefficients.encode(multiarray_fields(a, "coefficients")[1])
+
+    def forecast(self, a: Assessment) -> bytes:
+        """std_msgs/msg/Float64MultiArray of :data:`FORECAST_LABELS`."""
+        return self._forecast.encode(multiarray_fields(a, "forecast")[1])
+
+    def envelope(self, a: Assessment) -> bytes:
+        """trajectory_msgs/msg/JointTrajectory of the predicted envelope."""
+        return self._envelope.encode(a)
+
+    @staticmethod
+    def diagnostics(statuses: Iterable[StatusFields], t: float, hardware_id: str = "") -> bytes:
+        """diagnostic_msgs/msg/DiagnosticArray stamped ``t`` s."""
+        return encode_diagnostic_array(statuses, t, hardware_id)
