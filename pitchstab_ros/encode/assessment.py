@@ -1,16 +1,18 @@
 """The CDR bytes of every output topic of an assessment: what the node publishes and the replay
 writes (pure: no rclpy, no rosbags).
 
-The fields come from :mod:`pitchstab_ros.monitor.outputs` (the one home of their content);
-this module only lays them out. The topics are named by the shells, which add the topic to an
+The fields come from :mod:`pitchstab_ros.monitor.outputs` and the label tuples of
+:mod:`pitchstab_ros.monitor.types` (the one home of their content and order); this module only
+lays them out. The topics are named by the shells, which add the topic to an
 :class:`~pitchstab_ros.encode.EncodeError`'s field.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from operator import attrgetter
 
-from pitchstab_ros.monitor import Assessment, StatusFields, multiarray_fields
+from pitchstab_ros.monitor import Assessment, StatusFields
 from pitchstab_ros.monitor.types import COEFFICIENT_LABELS, FORECAST_LABELS
 
 from .arrays import MultiArrayEncoder
@@ -35,6 +37,8 @@ class AssessmentEncoder:
         )
         self._forecast = MultiArrayEncoder(",".join(FORECAST_LABELS), len(FORECAST_LABELS))
         self._envelope = EnvelopeEncoder()
+        self._coefficient_values = attrgetter(*COEFFICIENT_LABELS)
+        self._forecast_values = attrgetter(*FORECAST_LABELS)
 
     @staticmethod
     def status(fields: StatusFields, hardware_id: str = "") -> bytes:
@@ -43,11 +47,11 @@ class AssessmentEncoder:
 
     def coefficients(self, a: Assessment) -> bytes:
         """std_msgs/msg/Float64MultiArray of :data:`COEFFICIENT_LABELS`."""
-        return self._coefficients.encode(multiarray_fields(a, "coefficients")[1])
+        return self._coefficients.encode(self._coefficient_values(a))
 
     def forecast(self, a: Assessment) -> bytes:
         """std_msgs/msg/Float64MultiArray of :data:`FORECAST_LABELS`."""
-        return self._forecast.encode(multiarray_fields(a, "forecast")[1])
+        return self._forecast.encode(self._forecast_values(a))
 
     def envelope(self, a: Assessment) -> bytes:
         """trajectory_msgs/msg/JointTrajectory of the predicted envelope."""

@@ -62,14 +62,14 @@ class EnvelopeEncoder:
         self._count_at = len(self._prefix) - 4
         self._buf = bytearray()
         self._points = np.zeros(0, POINT_DTYPE)
-        self._grid = np.zeros(0)  # time_from_start (s) the buffer's durations hold
+        self._grid = b""  # the time_from_start (s, float64 bytes) the buffer's durations hold
         self._grow(256)
 
     def _grow(self, n: int) -> None:
         self._buf = bytearray(self._prefix) + bytearray(n * POINT_DTYPE.itemsize)
         self._points = np.frombuffer(self._buf, POINT_DTYPE, n, len(self._prefix))
         self._points["n_positions"] = 1
-        self._grid = np.zeros(0)
+        self._grid = b""
 
     def encode(self, a: Assessment) -> bytes:
         """The CDR of the envelope of ``a``: stamped ``a.t``, a point (time_from_start,
@@ -95,11 +95,12 @@ class EnvelopeEncoder:
         if n > self._points.size:
             self._grow(max(n, 2 * self._points.size))
         pts = self._points[:n]
-        if not np.array_equal(tau, self._grid):
+        grid = tau.tobytes()
+        if grid != self._grid:
             sec, nanosec = duration_arrays(tau, "points[{i}].time_from_start")
             pts["sec"] = sec
             pts["nanosec"] = nanosec
-            self._grid = tau.copy()
+            self._grid = grid
         pts["position"] = env
         buf = self._buf
         STAMP.pack_into(buf, 4, *stamp)

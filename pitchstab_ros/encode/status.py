@@ -3,7 +3,9 @@
 Layout (CDR, see :mod:`.cdr`): DiagnosticStatus = ``byte level``, ``string name``, ``string
 message``, ``string hardware_id``, ``KeyValue[] values`` (``string key``, ``string value``);
 DiagnosticArray = ``std_msgs/Header header`` (``Time stamp``, ``string frame_id``) and
-``DiagnosticStatus[] status``.
+``DiagnosticStatus[] status``. After its level byte a status holds only 4-aligned items
+(strings and a count), so each string is written with the padding that aligns the next item;
+only the level byte of the status that follows takes no alignment.
 """
 
 from __future__ import annotations
@@ -12,33 +14,51 @@ from collections.abc import Iterable
 
 from pitchstab_ros.monitor import StatusFields
 
-from .cdr import CdrWriter, EncodeError, string_bytes, time_fields
+from .cdr import ENCAPSULATION, STAMP, U32, EncodeError, string_bytes, time_fields
 
 __all__ = ["encode_diagnostic_array", "encode_status"]
 
+_TAIL = (b"\0\0\0\0", b"\0\0\0", b"\0\0", b"\0")  # the NUL and the padding to 4, by len % 4
+_PAD = (b"", b"\0\0\0", b"\0\0", b"\0")  # padding to 4, by offset % 4
+_pack_u32 = U32.pack
 
-def _strings(f: StatusFields, hardware_id: str) -> list[tuple[str, str]]:
-    """(field name, text) of the strings of ``f``, in order (for naming a bad one)."""
+
+def _texts(f: StatusFields, hardware_id: str) -> list[tuple[str, str]]:
+    """(field name, text) of the strings of ``f``, in order."""
     out = [("name", f.name), ("message", f.message), ("hardware_id", f.hardware_id or hardware_id)]
     for i, (k, v) in enumerate(f.values):
         out += [(f"values[{i}].key", k), (f"values[{i}].value", v)]
     return out
 
 
-def _put_status(w: CdrWriter, f: StatusFields, hardware_id: str, where: str) -> None:
+def _body(f: StatusFields, hardware_id: str, where: str) -> bytes:
+    """The status after its level byte, from a 4-aligned offset, without trailing padding."""
     try:
-        w.u8(int(f.level))
-        w.string(f.name)
-        w.string(f.message)
-        w.string(f.hardware_id or hardware_id)
-        w.u32(len(f.values))
-        for k, v in f.values:
-            w.string(k)
-            w.string(v)
-    except EncodeError:  # name the field (the fast path above names none)
-        for name, text in _strings(f, hardware_id):
+        enc = [f.name.encode(), f.message.encode(), (f.hardware_id or hardware_id).encode()]
+        enc += [s.encode() for kv in f.values for s in kv]
+        bad = b"\0" in b"".join(enc)
+    except (UnicodeEncodeError, AttributeError):
+        bad = True
+    if bad:  # name the field
+        for name, text in _texts(f, hardware_id):
             string_bytes(text, f"{where}{name}")
-        raise
+    parts: list[bytes] = []
+    for i, b in enumerate(enc):
+        if i == 3:
+            parts.append(_pack_u32(len(f.values)))
+        parts += (_pack_u32(len(b) + 1), b, _TAIL[len(b) & 3])
+    if len(enc) == 3:
+        parts.append(_pack_u32(0))
+    else:
+        parts[-1] = b"\0"
+    return b"".join(parts)
+
+
+def _level(f: StatusFields) -> bytes:
+    level = int(f.level)
+    if not 0 <= level <= 255:
+        raise EncodeError(f"level: {f.level!r} is not a byte")
+    return bytes((level,))
 
 
 def encode_status(f: StatusFields, hardware_id: str = "") -> bytes:
@@ -50,9 +70,7 @@ def encode_status(f: StatusFields, hardware_id: str = "") -> bytes:
     EncodeError
         A string that cannot be written (names the field).
     """
-    w = CdrWriter()
-    _put_status(w, f, hardware_id, "")
-    return w.getvalue()
+    return b"".join((ENCAPSULATION, _level(f), b"\0\0\0", _body(f, hardware_id, "")))
 
 
 def encode_diagnostic_array(
@@ -67,10 +85,13 @@ def encode_diagnostic_array(
         ``t`` is not a Time (``header.stamp``), or a string cannot be written (names the field).
     """
     sts = list(statuses)
-    w = CdrWriter()
-    w.stamp(*time_fields(t, "header.stamp"))
-    w.string("")
-    w.u32(len(sts))
+    # header.stamp, frame_id "" (length 1, NUL), padding, the status count: 20 bytes
+    parts = [ENCAPSULATION, STAMP.pack(*time_fields(t, "header.stamp")), b"\1\0\0\0\0\0\0\0"]
+    parts.append(_pack_u32(len(sts)))
+    offset = 20
     for i, f in enumerate(sts):
-        _put_status(w, f, hardware_id, f"status[{i}].")
-    return w.getvalue()
+        pad = _PAD[(offset + 1) & 3]
+        body = _body(f, hardware_id, f"status[{i}].")
+        parts += (_level(f), pad, body)
+        offset += 1 + len(pad) + len(body)
+    return b"".join(parts)

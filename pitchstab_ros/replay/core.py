@@ -33,29 +33,22 @@ from pitchstab_ros.bag import (
 )
 from pitchstab_ros.monitor import (
     INPUT_NAMES,
-    OUTPUT_TOPICS,
     Assessment,
     ConfigError,
     InputError,
-    Level,
     Monitor,
     MonitorConfig,
     Sample,
     Signal,
-    StatusFields,
-    WarningGate,
     config_from_parameters,
-    diagnostic_statuses,
     load_params_files,
-    multiarray_fields,
     sample_from_message,
-    warning_status,
 )
-from pitchstab_ros.monitor.outputs import resolve_topic
+from pitchstab_ros.text import first_line
 
 from .errors import ReplayError
 from .mapping import InputBinding, bind_inputs
-from .messages import diagnostic_array, envelope_message, multiarray_message, status_message
+from .outputs import NodeOutputs, OutputFieldError
 from .summary import Summary, Trace, summarize
 
 NODE_NAME = "pitchstab_monitor"
@@ -63,7 +56,6 @@ CLOCK_TOPIC = "/clock"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 FLOAT64 = "std_msgs/msg/Float64"
 TIMER_PERIOD_S = 1.0  # the node's timer: advance, latched warning, /diagnostics
-WARNING_PERIOD_S = 1.0
 _F64 = struct.Struct("<d")
 _PROGRESS_MIN_MESSAGES = 200_000
 
@@ -236,250 +228,228 @@ def replay_bag(bag: str | Path, options: ReplayOptions) -> Summary:
         except BagError as exc:
             raise ReplayError(str(exc)) from None
     try:
-        return _run(source, cfg, options, inputs, by_topic, read_topics, writer, summary, started)
+        replay = _Replay(source, cfg, options, inputs, by_topic, read_topics, writer)
+        return _run(replay, options, summary, started)
     except BaseException:
         if writer is not None:
             writer.abort()
         raise
 
 
-def _run(
-    source: BagSource,
-    cfg: MonitorConfig,
-    options: ReplayOptions,
-    inputs: dict[str, _Input],
-    by_topic: dict[str, list[_Input]],
-    read_topics: list[str],
-    writer: BagWriter | None,
-    summary: Summary,
-    started: float,
-) -> Summary:
-    node = options.node_name
-    out_topics = {k: resolve_topic(t.name, node) for k, t in OUTPUT_TOPICS.items()}
-    if writer is not None:
-        for key, t in OUTPUT_TOPICS.items():
-            qos = QosProfile(
-                reliability="reliable" if t.reliable else "best_effort",
-                durability="transient_local" if t.transient_local else "volatile",
-                depth=t.depth,
-            )
-            writer.add_topic(out_topics[key], t.msgtype, qos)
-        if options.write_inputs:
-            for topic in read_topics:
-                writer.add_topic(topic, source.topic(topic).msgtype, _qos_of(source, topic))
+class _Replay:
+    """One replay in progress: the monitor, the node's outputs, the bag clock, the counts."""
 
-    monitor = Monitor(cfg)
-    gate = WarningGate(WARNING_PERIOD_S)
-    trace = Trace()
-    keep_inputs = options.report_dir is not None
-    decoders: dict[str, Callable[[bytes | memoryview], object]] = {}
-    fast_f64: dict[str, bool] = {}
-    for topic in by_topic:
-        fast_f64[topic] = source.topic(topic).msgtype == FLOAT64
-        decoders[topic] = source.decoder(topic)
-    now = math.nan
-    now_ns = 0
-    n_read = 0
-    write_inputs = writer is not None and options.write_inputs
-
-    hw = cfg.vehicle_name  # the node's hardware_id
-    latched: dict[str, Any] = {"msg": None, "t": -math.inf, "warnings": 0, "ticks": 0}
-
-    def publish_warning(msg: object, t_ns: int, t_clock: float) -> None:
-        assert writer is not None
-        writer.write(out_topics["warning"], t_ns, msg)
-        latched.update(msg=msg, t=t_clock, warnings=latched["warnings"] + 1)
-
-    def emit(assessments: list[Assessment], t_ns: int, t_s: float) -> None:
-        """Publish as the node does: the warning first (when the gate says so), then the
-        coefficients, the forecast and the envelope."""
-        for a in assessments:
-            trace.add(a, t_s)
-            latched["ticks"] += 1
-            if writer is None:
-                continue
-            if gate.should_publish(a):
-                publish_warning(status_message(warning_status(a, node, hw), hw), t_ns, t_s)
-            label, data = multiarray_fields(a, "coefficients")
-            writer.write(out_topics["coefficients"], t_ns, multiarray_message(label, data))
-            label, data = multiarray_fields(a, "forecast")
-            writer.write(out_topics["forecast"], t_ns, multiarray_message(label, data))
-            writer.write(out_topics["envelope"], t_ns, envelope_message(a))
-
-    total = sum(max(source.topic(t).message_count, 0) for t in read_topics)
-    clock = {"timer": -math.inf}
-    # The node's clock runs on the stamps' time base (sim time); a bag's log time may not (a
-    # recorder on wall time, stamps in sim time). The clock here is the log time plus the
-    # median offset stamp - log time of the last stamped samples (0 for Float64 inputs, which
-    # are stamped by their log time).
-    offsets: deque[float] = deque(maxlen=64)
-    failures: Counter[str] = Counter()
-
-    def failed(what: str, exc: Exception) -> None:
-        failures[
-            f"{what}: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-        ] += 1
-
-    def start(t_ns: int, t_s: float) -> None:
-        """The node latches a first status at start-up, before the first tick."""
-        if writer is None:
-            return
-        first = Assessment(
-            t_s,
-            Level.STALE,
-            "stale_input",
-            f"No assessment yet: waiting for the inputs ({', '.join(monitor.required_inputs)}).",
+    def __init__(
+        self,
+        source: BagSource,
+        cfg: MonitorConfig,
+        options: ReplayOptions,
+        inputs: dict[str, _Input],
+        by_topic: dict[str, list[_Input]],
+        read_topics: list[str],
+        writer: BagWriter | None,
+    ) -> None:
+        self.source = source
+        self.inputs = inputs
+        self.read_topics = read_topics
+        self.writer = writer
+        self.monitor = Monitor(cfg)
+        self.trace = Trace()
+        self.keep_inputs = options.report_dir is not None
+        self.outputs = (
+            None if writer is None else NodeOutputs(writer, options.node_name, cfg.vehicle_name)
         )
-        publish_warning(status_message(warning_status(first, node, hw), hw), t_ns, t_s)
+        self.failures: Counter[str] = Counter()
+        # The node's clock runs on the stamps' time base (sim time); a bag's log time may not (a
+        # recorder on wall time, stamps in sim time). The clock here is the log time plus the
+        # median offset stamp - log time of the last stamped samples (0 for Float64 inputs,
+        # which are stamped by their log time); ``offset_bound`` bounds that median from above.
+        self.offsets: deque[float] = deque(maxlen=64)
+        self.offset_bound = -math.inf
+        self.timer_due = -math.inf
+        self.now = math.nan
+        self.n_read = 0
+        self.interrupted = False
+        self.output_error: OutputFieldError | None = None
+        copy_inputs = writer is not None and options.write_inputs
+        self.route: dict[str, tuple[bool, tuple[_Input, ...], Any, Any]] = {}
+        for topic in read_topics:
+            info = source.topic(topic)
+            if copy_inputs:
+                assert writer is not None
+                writer.add_topic(topic, info.msgtype, _qos_of(source, topic))
+            copy = writer.serialized_writer(topic) if copy_inputs and writer else None
+            targets = tuple(by_topic.get(topic, ()))
+            decoder = source.decoder(topic) if targets else None
+            self.route[topic] = (info.msgtype == FLOAT64, targets, copy, decoder)
 
-    def on_clock(t_ns: int, t_s: float) -> None:
+    def failed(self, what: str, exc: Exception) -> None:
+        self.failures[f"{what}: {type(exc).__name__}: {first_line(exc)}"] += 1
+
+    def emit(self, assessments: list[Assessment], t_ns: int, t_s: float) -> None:
+        """Record the ticks and write them as the node publishes them."""
+        for a in assessments:
+            self.trace.add(a, t_s)
+        if self.outputs is not None:
+            self.outputs.assessments(assessments, t_ns, t_s)
+
+    def on_clock(self, t_ns: int, t_s: float) -> None:
         """The node's 1 Hz timer at bag time ``t_s``, after all the messages of that time:
         ``Monitor.advance`` (STALE ticks for silent inputs), the latched warning again when
         a second has passed without one, ``/diagnostics``."""
-        t_clock = t_s + (statistics.median(offsets) if offsets else 0.0)
-        if t_clock < clock["timer"]:
+        if t_s + self.offset_bound < self.timer_due and self.offsets:
+            return  # the clock cannot have reached the timer: skip the median
+        t_clock = t_s + (statistics.median(self.offsets) if self.offsets else 0.0)
+        if t_clock < self.timer_due:
             return
-        clock["timer"] = t_clock + TIMER_PERIOD_S
+        self.timer_due = t_clock + TIMER_PERIOD_S
         try:
-            ticks = monitor.advance(t_clock)
+            ticks = self.monitor.advance(t_clock)
         except Exception as exc:  # the monitor must not stop the replay
-            failed("Monitor.advance", exc)
+            self.failed("Monitor.advance", exc)
             ticks = []
         if ticks:
-            emit(ticks, t_ns, t_s)
-        if writer is None:
+            self.emit(ticks, t_ns, t_s)
+        if self.outputs is not None:
+            self.outputs.timer(self.monitor, t_ns, t_clock)
+
+    def push(self, inp: _Input, sample: Sample, t_ns: int, t_s: float) -> None:
+        """One sample into the monitor (failures counted), its ticks written."""
+        if self.keep_inputs:
+            inp.t.append(sample.t)
+            inp.v.append(sample.value)
+        try:
+            ticks = self.monitor.push(sample)
+        except Exception as exc:  # counted and reported
+            self.failed("Monitor.push", exc)
             return
-        if not 0.0 <= t_clock - latched["t"] < WARNING_PERIOD_S - 1e-6:
-            publish_warning(latched["msg"], t_ns, t_clock)
-        statuses = diagnostic_statuses(monitor, t_clock, node)
-        statuses.append(
-            StatusFields(
-                Level.OK,
-                f"{node}: node",
-                f"replay, {latched['ticks']} ticks and {latched['warnings']} warnings published",
-                "",
-                (
-                    ("executor", "pitchstab_replay"),
-                    ("ticks_published", str(latched["ticks"])),
-                    ("warnings_published", str(latched["warnings"])),
-                    ("use_sim_time", "true"),
-                ),
-            )
-        )
-        writer.write(out_topics["diagnostics"], t_ns, diagnostic_array(statuses, t_clock, hw))
+        if ticks:
+            self.emit(ticks, t_ns, t_s)
 
-    progress = _Progress(source, total, options.progress)
-    route: dict[str, tuple[bool, tuple[_Input, ...], Any]] = {}
-    for topic in read_topics:
-        copy = writer.serialized_writer(topic) if write_inputs and writer is not None else None
-        route[topic] = (fast_f64.get(topic, False), tuple(by_topic.get(topic, ())), copy)
-    push = monitor.push
-    unpack_f64 = _F64.unpack_from
-    interrupted = False
-    try:
-        for t_ns, topic, data in source.raw_messages(read_topics):
-            if t_ns != now_ns or n_read == 0:
-                # the clock moves on: every message of the last log time has been pushed
-                if n_read:
-                    on_clock(now_ns, now)
+    def run(self, progress: _Progress) -> None:
+        """Read every message, in log-time order, into the monitor."""
+        try:
+            self._loop(progress)
+        except KeyboardInterrupt:
+            self.interrupted = True
+        except OutputFieldError as exc:
+            self.output_error = exc
+        finally:
+            progress.close()
+
+    def _loop(self, progress: _Progress) -> None:
+        route, push, on_clock = self.route, self.push, self.on_clock
+        unpack_f64 = _F64.unpack_from
+        now_ns, now, n_read = -1, math.nan, 0
+        try:
+            for t_ns, topic, data in self.source.raw_messages(self.read_topics):
+                if t_ns != now_ns:
+                    # the clock moves on: every message of the last log time has been pushed
+                    if n_read:
+                        on_clock(now_ns, now)
+                    elif self.outputs is not None:
+                        self.outputs.start(t_ns, ns_to_seconds(t_ns), self.monitor.required_inputs)
+                    now_ns, now = t_ns, ns_to_seconds(t_ns)
+                    self.now = now
+                n_read += 1
+                fast, targets, copy, decoder = route[topic]
+                if copy is not None:
+                    copy(t_ns, data)
+                if not targets:
+                    continue
+                if fast and len(data) == 12 and data[0] == 0 and data[1] == 1:
+                    # std_msgs/msg/Float64 in little-endian CDR: the sample sample_from_message
+                    # makes (receive time, data), without building a message object; a test
+                    # holds the two equal.
+                    value = unpack_f64(data, 4)[0]
+                    for inp in targets:
+                        push(inp, Sample(now, inp.signal, value), now_ns, now)
                 else:
-                    start(t_ns, ns_to_seconds(t_ns))
-                now_ns = t_ns
-                now = ns_to_seconds(t_ns)
-            n_read += 1
-            fast, targets, copy = route[topic]
-            if copy is not None:
-                copy(t_ns, data)
-            if not targets:
-                continue
-            if fast and len(data) == 12 and data[0] == 0 and data[1] == 1:
-                # std_msgs/msg/Float64 in little-endian CDR: the sample sample_from_message
-                # makes (receive time, data), without building a message object; a test holds
-                # the two equal.
-                value = unpack_f64(data, 4)[0]
-                for inp in targets:
-                    sample = Sample(now, inp.signal, value)
-                    if keep_inputs:
-                        inp.t.append(now)
-                        inp.v.append(value)
-                    try:
-                        ticks = push(sample)
-                    except Exception as exc:  # counted and reported
-                        failed("Monitor.push", exc)
-                        continue
-                    if ticks:
-                        emit(ticks, now_ns, now)
-            else:
-                for inp, sample in _convert(topic, data, targets, decoders[topic], now):
-                    if keep_inputs:
-                        inp.t.append(sample.t)
-                        inp.v.append(sample.value)
-                    if math.isfinite(sample.t):
-                        offsets.append(sample.t - now)
-                    try:
-                        ticks = push(sample)
-                    except Exception as exc:  # counted and reported
-                        failed("Monitor.push", exc)
-                        continue
-                    if ticks:
-                        emit(ticks, now_ns, now)
-            if progress.active and not n_read & 4095:
-                progress.update(n_read)
-        if n_read:
-            on_clock(now_ns, now)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        progress.close()
+                    for inp, sample in _convert(topic, data, targets, decoder, now):
+                        if math.isfinite(sample.t):
+                            self._offset(sample.t - now)
+                        push(inp, sample, now_ns, now)
+                if progress.active and not n_read & 4095:
+                    progress.update(n_read)
+            if n_read:
+                on_clock(now_ns, now)
+        finally:
+            self.n_read = n_read
 
-    summary.interrupted = interrupted
-    summary.messages_read = n_read
-    if n_read:
-        summary.start_s = ns_to_seconds(source.start_ns)
-        summary.end_s = now
-    status = monitor.input_status(now if math.isfinite(now) else 0.0)
-    for name, inp in inputs.items():
-        st = status.get(name)
-        entry: dict[str, Any] = {
-            "name": name,
-            "topic": inp.binding.topic,
-            "msgtype": inp.binding.msgtype,
-            "how": inp.binding.how,
-            "accepted": st.accepted if st else 0,
-            "rejected": dict(st.rejected) if st else {},
+    def _offset(self, offset: float) -> None:
+        self.offsets.append(offset)
+        if offset > self.offset_bound:  # noqa: PLR1730 - hot path
+            self.offset_bound = offset
+
+    def summarize(self, summary: Summary) -> None:
+        """The counts, the inputs' acceptance and the damage into ``summary``."""
+        source, monitor, now = self.source, self.monitor, self.now
+        summary.interrupted = self.interrupted
+        summary.messages_read = self.n_read
+        if self.n_read:
+            summary.start_s = ns_to_seconds(source.start_ns)
+            summary.end_s = now
+        status = monitor.input_status(now if math.isfinite(now) else 0.0)
+        for name, inp in self.inputs.items():
+            st = status.get(name)
+            entry: dict[str, Any] = {
+                "name": name,
+                "topic": inp.binding.topic,
+                "msgtype": inp.binding.msgtype,
+                "how": inp.binding.how,
+                "accepted": st.accepted if st else 0,
+                "rejected": dict(st.rejected) if st else {},
+            }
+            if inp.conversion_errors:
+                entry["rejected"]["conversion"] = inp.conversion_errors
+                summary.damage.append(
+                    f"{inp.binding.topic}: {inp.conversion_errors} message(s) not converted to "
+                    f"{name} samples ({inp.first_error})"
+                )
+            summary.inputs.append(entry)
+        summary.damage = list(source.damage) + summary.damage
+        for what, n in self.failures.items():
+            summary.damage.append(f"the monitor raised {n} time(s): {what} (input skipped)")
+        summary.notes += list(source.notes)
+        summary.monitor = {
+            "resets": monitor.resets,
+            "ticks_skipped": monitor.ticks_skipped,
+            "internal_errors": monitor.internal_errors,
         }
-        if inp.conversion_errors:
-            entry["rejected"]["conversion"] = inp.conversion_errors
-            summary.damage.append(
-                f"{inp.binding.topic}: {inp.conversion_errors} message(s) not converted to "
-                f"{name} samples ({inp.first_error})"
-            )
-        summary.inputs.append(entry)
-    summary.damage = list(source.damage) + summary.damage
-    for what, n in failures.items():
-        summary.damage.append(f"the monitor raised {n} time(s): {what} (input skipped)")
-    summary.notes += list(source.notes)
-    summary.monitor = {
-        "resets": monitor.resets,
-        "ticks_skipped": monitor.ticks_skipped,
-        "internal_errors": monitor.internal_errors,
-    }
-    summarize(trace, summary)
+        summarize(self.trace, summary)
+
+
+def _run(replay: _Replay, options: ReplayOptions, summary: Summary, started: float) -> Summary:
+    """Run ``replay``, finish its output bag and report; the summary."""
+    total = sum(max(replay.source.topic(t).message_count, 0) for t in replay.read_topics)
+    replay.run(_Progress(replay.source, total, options.progress))
+    writer = replay.writer
     if writer is not None:
         try:
             summary.output = str(writer.close())
         except BagError as exc:
             raise ReplayError(str(exc)) from None
+    if replay.output_error is not None:
+        raise ReplayError(_output_error_line(replay, summary))
+    replay.summarize(summary)
     if options.report_dir is not None:
         from .report import write_report  # matplotlib only when a report is asked for
 
-        summary.report = str(
-            write_report(
-                Path(options.report_dir), summary, trace, {n: (i.t, i.v) for n, i in inputs.items()}
-            )
-        )
+        inputs = {n: (i.t, i.v) for n, i in replay.inputs.items()}
+        summary.report = str(write_report(Path(options.report_dir), summary, replay.trace, inputs))
     summary.elapsed_s = time.perf_counter() - started
     return summary
+
+
+def _output_error_line(replay: _Replay, summary: Summary) -> str:
+    """The one line of a replay stopped by an output field its value does not fit."""
+    exc = replay.output_error
+    assert exc is not None and replay.writer is not None
+    return (
+        f"{replay.source.path}: at log time {exc.log_time_ns * 1e-9:.9f} s the monitor's "
+        f"output does not fit its message: {exc}; the replay stopped there, and the output bag "
+        f"{summary.output} keeps the {replay.writer.message_count} messages written before it"
+    )
 
 
 def _convert(
@@ -495,7 +465,7 @@ def _convert(
     except Exception as exc:
         for inp in targets:
             inp.conversion_errors += 1
-            inp.first_error = inp.first_error or f"{topic}: {str(exc).splitlines()[0]}"
+            inp.first_error = inp.first_error or f"{topic}: {first_line(exc)}"
         return []
     out = []
     for inp in targets:

@@ -20,7 +20,7 @@ from pitchstab_ros.bag import QOS_SENSOR_DATA, BagWriter, make_message
 
 REPO = Path(__file__).resolve().parents[2]
 VEHICLE = REPO / "config" / "vehicles" / "reentry_probe.yaml"
-INTEROP = REPO / "test" / "data" / "rosbag2"  # copied from ../shared/interop/rosbag2
+INTEROP = REPO / "test" / "data" / "rosbag2"  # see test/data/rosbag2/PROVENANCE.md
 T0_NS = 1_700_000_000_000_000_000
 
 
@@ -51,9 +51,10 @@ def write_float64_bag(
     rate_hz: float = 50.0,
     names: dict[str, str] | None = None,
     with_clock: bool = True,
+    t0_ns: int = T0_NS,
 ) -> Path:
     """The flight on std_msgs/msg/Float64 topics (``names``: input -> topic), log time = the
-    sample time + T0, and /clock, as the simulator records."""
+    sample time + ``t0_ns``, and /clock, as the simulator records."""
     f = entry_flight(duration_s, rate_hz)
     names = names or {k: f"/{k}" for k in ("velocity", "altitude", "density", "thrust")}
     pack = struct.Struct("<4sd").pack
@@ -63,7 +64,7 @@ def write_float64_bag(
         for topic in names.values():
             w.add_topic(topic, "std_msgs/msg/Float64", QOS_SENSOR_DATA)
         for i, t in enumerate(f["t"].tolist()):
-            t_ns = T0_NS + round(t * 1e9)
+            t_ns = t0_ns + round(t * 1e9)
             if with_clock:
                 sec, nsec = divmod(t_ns, 1_000_000_000)
                 w.write(
