@@ -1,28 +1,33 @@
-"""Replay throughput against a read-only baseline, at 0.1 M and 1 M input messages.
+"""Replay throughput against rosbags reading the same bag, over input rates and sizes.
 
-    python bench/bench_replay.py [--messages 1000000] [--rate 2500] [--keep DIR]
+    python bench/bench_replay.py [--full] [--rates 20,100,200] [--forecast 10,50] [--repeat 2]
+                                 [--profile RATE] [--keep DIR]
 
-Generates a re-entry flight (the reentry_probe vehicle, 120 km, 6500 m/s, 20 deg down; the
-Allen-Eggers velocity law, seeded sensor noise) with four std_msgs/msg/Float64 input topics
-(velocity, altitude, density, thrust) at ``--rate`` Hz each, written as a rosbag2 MCAP bag;
-the 0.1 M bag is the first tenth of the same flight. Then, in this one run:
+Generates re-entry flights (the reentry_probe vehicle, 120 km, 6500 m/s, 20 deg down; the
+Allen-Eggers velocity law, seeded sensor noise) shaped like recorded telemetry: four
+std_msgs/msg/Float64 inputs (velocity, altitude, density, thrust) and the truth
+``/truth/alpha`` (copied, not fed), each at RATE Hz with its own log time (the topics are
+staggered within a period, as a recorder sees them), written as a rosbag2 MCAP bag of 10^5
+messages (and 10^6 with ``--full``). Then, in this one run, for each bag:
 
 1. baseline: rosbags (AnyReader) reading and deserializing every message;
-2. ``pitchstab_replay`` end to end (read, the monitor at its default forecast rate, write the
-   output bag with the node's topics and a copy of the inputs), through the same function the
-   CLI calls;
-3. for the breakdown: pitchstab_ros.bag reading alone, and the replay without the input copy.
+2. ``pitchstab_replay`` end to end (read, the monitor, write the output bag with every output
+   topic, the envelope included, and a copy of the inputs) through the function the CLI calls,
+   at each ``forecast.rate_hz``.
 
-Printed: microseconds per message and messages per second of each, the throughput ratio
-replay / baseline (target >= 0.5), and how flat the replay's cost per message is from 0.1 M to
-1 M (ratio of the two costs; 1.00 is flat). The machine is shared: figures are the best of
-``--repeat`` runs.
+Printed per row: the input shape, µs per message of each, and the ratio replay / baseline
+throughput (target >= 1.0 at the default 10 Hz forecast); then how flat the replay's cost per
+message is from 10^5 to 10^6 (``--full``; target within 10 %). The machine may be shared:
+every figure is the best of ``--repeat`` runs, and the ratio is what to compare.
+``--profile RATE`` prints a cProfile of one 10^5-message replay at that input rate.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import math
+import pstats
 import shutil
 import struct
 import sys
@@ -35,16 +40,17 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pitchstab_ros.bag import QOS_SENSOR_DATA, BagWriter, open_bag  # noqa: E402
+from pitchstab_ros.bag import QOS_SENSOR_DATA, BagWriter  # noqa: E402
 from pitchstab_ros.replay import ReplayOptions, replay_bag  # noqa: E402
 
 VEHICLE = ROOT / "config" / "vehicles" / "reentry_probe.yaml"
-TOPICS = ("/velocity", "/altitude", "/density", "/thrust")
+INPUTS = ("/velocity", "/altitude", "/density", "/thrust")
+TOPICS = (*INPUTS, "/truth/alpha")
 T0_NS = 1_700_000_000_000_000_000  # log times in the Unix epoch, as a recorder writes them
 
 
 def flight(duration_s: float, rate_hz: float, seed: int = 7) -> dict[str, np.ndarray]:
-    """Sampled entry flight: t (s from start) and the four sensor values (SI)."""
+    """Sampled entry flight: t (s from start) and the five topics' values (SI)."""
     m, S, CD = 300.0, 0.785, 1.6  # reentry_probe
     rho0, beta = 1.225, 1.0 / 7000.0
     V_E, y_E, gamma = 6500.0, 120_000.0, math.radians(-20.0)
@@ -63,21 +69,29 @@ def flight(duration_s: float, rate_hz: float, seed: int = 7) -> dict[str, np.nda
         "/altitude": alt + rng.normal(0.0, 2.0, t.size),
         "/density": rho0 * np.exp(-beta * alt) * (1.0 + rng.normal(0.0, 0.005, t.size)),
         "/thrust": np.zeros(t.size),
+        "/truth/alpha": 0.05 * np.exp(-t / 60.0) * np.sin(2.0 * math.pi * 1.3 * t),
     }
 
 
-def write_bag(path: Path, data: dict[str, np.ndarray]) -> int:
+def write_bag(path: Path, messages: int, rate_hz: float) -> int:
+    """A bag of ``messages`` messages over the five topics at ``rate_hz`` each; the count."""
+    steps = messages // len(TOPICS)
+    data = flight(steps / rate_hz, rate_hz)
     pack = struct.Struct("<4sd").pack
     header = b"\x00\x01\x00\x00"
-    t_ns = (T0_NS + np.round(data["t"] * 1e9)).astype(np.int64).tolist()
+    period_ns = 1e9 / rate_hz
+    t_ns = (T0_NS + np.round(data["t"][:steps] * 1e9)).astype(np.int64).tolist()
+    stagger = [round(period_ns * j / (2 * len(TOPICS))) for j in range(len(TOPICS))]
+    columns = [data[topic].tolist() for topic in TOPICS]
     n = 0
     with BagWriter(path, overwrite=True) as w:
+        writers = []
         for topic in TOPICS:
             w.add_topic(topic, "std_msgs/msg/Float64", QOS_SENSOR_DATA)
-        columns = [data[topic].tolist() for topic in TOPICS]
+            writers.append(w.serialized_writer(topic))
         for i, tn in enumerate(t_ns):
-            for topic, col in zip(TOPICS, columns, strict=True):
-                w.write_serialized(topic, tn, pack(header, col[i]))
+            for write, col, dt in zip(writers, columns, stagger, strict=True):
+                write(tn + dt, pack(header, col[i]))
                 n += 1
     return n
 
@@ -102,83 +116,101 @@ def rosbags_read(path: Path) -> int:
     return n
 
 
-def our_read(path: Path) -> int:
-    return sum(1 for _ in open_bag(path).messages())
+def params_file(work: Path, forecast_hz: float) -> Path:
+    p = work / f"forecast_{forecast_hz:g}.yaml"
+    p.write_text(
+        f"/**:\n  ros__parameters:\n    forecast:\n      rate_hz: {float(forecast_hz)!r}\n",
+        encoding="utf-8",
+    )
+    return p
 
 
-def replay(path: Path, out: Path, inputs: bool) -> None:
+def replay(path: Path, out: Path, params: Path) -> int:
     s = replay_bag(
         path,
-        ReplayOptions(
-            params_files=(str(VEHICLE),),
-            output=str(out),
-            overwrite=True,
-            write_inputs=inputs,
-        ),
+        ReplayOptions(params_files=(str(VEHICLE), str(params)), output=str(out), overwrite=True),
     )
     assert s.ticks > 0 and not s.damage, (s.ticks, s.damage)
+    return s.ticks
+
+
+def _list(text: str) -> list[float]:
+    return [float(x) for x in text.split(",") if x]
+
+
+def profile(work: Path, rate: float, params: Path) -> None:
+    bag = work / "profile"
+    write_bag(bag, 100_000, rate)
+    prof = cProfile.Profile()
+    prof.runcall(replay, bag, work / "out", params)
+    pstats.Stats(prof).sort_stats("tottime").print_stats(25)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--messages", type=int, default=1_000_000)
-    ap.add_argument("--rate", type=float, default=2500.0, help="Hz per input topic")
+    ap.add_argument("--full", action="store_true", help="also 10^6 messages (minutes)")
+    ap.add_argument("--rates", default="20,100,200", help="Hz per topic, comma-separated")
+    ap.add_argument("--forecast", default="10,50", help="forecast.rate_hz values, Hz")
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--profile", type=float, metavar="RATE", help="cProfile one replay instead")
     ap.add_argument("--keep", type=Path, help="keep the generated bags in this directory")
     args = ap.parse_args()
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="bench_replay_"))
     work.mkdir(parents=True, exist_ok=True)
-    duration = args.messages / len(TOPICS) / args.rate
-    full = flight(duration, args.rate)
-    rows = []
+    sizes = (100_000, 1_000_000) if args.full else (100_000,)
+    forecasts = _list(args.forecast)
+    rows: list[tuple[float, int, float, dict[float, float]]] = []
     try:
-        for frac in (0.1, 1.0):
-            k = round(full["t"].size * frac)
-            label = f"{k * len(TOPICS) / 1e6:.2g} M"
-            part = {key: v[:k] for key, v in full.items()}
-            bag = work / f"flight_{label.replace(' ', '').replace('.', '_')}"
-            t = time.perf_counter()
-            n = write_bag(bag, part)
-            gen = time.perf_counter() - t
-            base = best(lambda b=bag: rosbags_read(b), args.repeat)
-            ours = best(lambda b=bag: our_read(b), args.repeat)
-            rep = best(lambda b=bag: replay(b, work / "out", True), args.repeat)
-            rep_no = best(lambda b=bag: replay(b, work / "out", False), args.repeat)
-            rows.append((label, n, gen, base, ours, rep, rep_no))
+        if args.profile:
+            profile(work, args.profile, params_file(work, forecasts[0]))
+            return 0
+        params = {f: params_file(work, f) for f in forecasts}
+        for rate in _list(args.rates):
+            for size in sizes:
+                bag = work / f"flight_{rate:g}hz_{size}"
+                n = write_bag(bag, size, rate)
+                base = best(lambda b=bag: rosbags_read(b), args.repeat)
+                reps = {
+                    f: best(lambda b=bag, p=params[f]: replay(b, work / "out", p), args.repeat)
+                    for f in forecasts
+                }
+                rows.append((rate, n, base, reps))
+                _print_row(rows[-1], forecasts, header=len(rows) == 1, repeat=args.repeat)
     finally:
         if args.keep is None:
             shutil.rmtree(work, ignore_errors=True)
-
-    print(
-        f"pitchstab_replay benchmark: {len(TOPICS)} Float64 input topics at {args.rate:g} Hz "
-        f"each, forecast at the default 10 Hz, best of {args.repeat}"
-    )
-    print(
-        f"{'bag':>6} {'messages':>9} | {'rosbags read':>14} | {'bag.read':>10} | "
-        f"{'replay':>14} | {'replay --no-inputs':>18} | replay/baseline throughput"
-    )
-    for label, n, _gen, base, ours, rep, rep_no in rows:
-        us = lambda s, n=n: 1e6 * s / n  # noqa: E731
-        print(
-            f"{label:>6} {n:>9} | {us(base):6.2f} us/msg  | {us(ours):5.2f} us  | "
-            f"{us(rep):6.2f} us/msg  | {us(rep_no):8.2f} us/msg     | {base / rep:.2f}"
-        )
-        print(
-            f"{'':>17}| {n / base:>9,.0f} msg/s | {'':>10} | {n / rep:>9,.0f} msg/s | "
-            f"{n / rep_no:>11,.0f} msg/s |"
-        )
-    (l1, n1, *_r1), (l2, n2, *_r2) = rows
-    c1, c2 = rows[0][5] / n1, rows[1][5] / n2
-    print(
-        f"replay cost per message {1e6 * c1:.2f} us at {l1}, {1e6 * c2:.2f} us at {l2}: "
-        f"ratio {c2 / c1:.2f} (1.00 = flat)"
-    )
-    print(
-        f"throughput replay / rosbags read-only baseline at {l2}: {rows[1][3] / rows[1][5]:.2f} "
-        f"(target >= 0.5)"
-    )
+    if args.full:
+        _print_flatness(rows, forecasts)
     return 0
+
+
+def _print_row(row, forecasts: list[float], header: bool, repeat: int) -> None:
+    rate, n, base, reps = row
+    if header:
+        print(
+            f"pitchstab_replay vs rosbags read+deserialize of the same bag: {len(INPUTS)} "
+            f"Float64 inputs + /truth/alpha, each at RATE Hz; best of {repeat}"
+        )
+        cols = " | ".join(f"replay @ {f:g} Hz forecast  ratio" for f in forecasts)
+        print(f"{'RATE':>6} {'messages':>9} | {'rosbags':>12} | {cols}")
+    us = 1e6 / n
+    cells = " | ".join(f"{reps[f] * us:8.2f} us/msg   {base / reps[f]:5.2f}" for f in forecasts)
+    print(f"{rate:>4g}Hz {n:>9} | {base * us:6.2f} us/msg | {cells}", flush=True)
+
+
+def _print_flatness(rows, forecasts: list[float]) -> None:
+    by_rate: dict[float, list[tuple[int, dict[float, float]]]] = {}
+    for rate, n, _base, reps in rows:
+        by_rate.setdefault(rate, []).append((n, reps))
+    for rate, entries in by_rate.items():
+        (n1, r1), (n2, r2) = entries[0], entries[-1]
+        for f in forecasts:
+            c1, c2 = r1[f] / n1, r2[f] / n2
+            print(
+                f"{rate:g} Hz, forecast {f:g} Hz: {1e6 * c1:.2f} us/msg at {n1}, "
+                f"{1e6 * c2:.2f} us/msg at {n2}: ratio {c2 / c1:.2f} (1.00 = flat)"
+            )
 
 
 if __name__ == "__main__":

@@ -17,7 +17,14 @@ Imports only :mod:`pitchstab_ros.monitor` (for the fields): never rclpy, mcap or
 
 from .arrays import MultiArrayEncoder, encode_multiarray
 from .assessment import AssessmentEncoder
-from .cdr import ENCAPSULATION, EncodeError, duration_arrays, duration_fields, time_fields
+from .cdr import (
+    ENCAPSULATION,
+    EncodeError,
+    duration_arrays,
+    duration_fields,
+    stamp_fields,
+    time_fields,
+)
 from .envelope import EnvelopeEncoder
 from .status import encode_diagnostic_array, encode_status
 
@@ -32,5 +39,6 @@ __all__ = [
     "encode_diagnostic_array",
     "encode_multiarray",
     "encode_status",
+    "stamp_fields",
     "time_fields",
 ]

@@ -58,6 +58,8 @@ class AssessmentEncoder:
         return self._envelope.encode(a)
 
     @staticmethod
-    def diagnostics(statuses: Iterable[StatusFields], t: float, hardware_id: str = "") -> bytes:
-        """diagnostic_msgs/msg/DiagnosticArray stamped ``t`` s."""
+    def diagnostics(
+        statuses: Iterable[StatusFields], t: float | tuple[int, int], hardware_id: str = ""
+    ) -> bytes:
+        """diagnostic_msgs/msg/DiagnosticArray stamped ``t`` s (or ``(sec, nanosec)``)."""
         return encode_diagnostic_array(statuses, t, hardware_id)

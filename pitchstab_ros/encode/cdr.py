@@ -25,6 +25,7 @@ __all__ = [
     "EncodeError",
     "duration_arrays",
     "duration_fields",
+    "stamp_fields",
     "time_fields",
 ]
 
@@ -51,8 +52,9 @@ def _rounded_ns(t: float, field: str, what: str) -> int:
         raise EncodeError(f"{field}: {t!r} s is not a finite {what}") from None
 
 
-def time_fields(t: float, field: str = "stamp") -> tuple[int, int]:
-    """builtin_interfaces/Time ``(sec, nanosec)`` of ``t`` s, rounded to the nanosecond.
+def time_fields(t: float | tuple[int, int], field: str = "stamp") -> tuple[int, int]:
+    """builtin_interfaces/Time ``(sec, nanosec)`` of ``t`` s, rounded to the nanosecond (or of
+    ``t = (sec, nanosec)``, checked by :func:`stamp_fields`).
 
     Here a Time is a time since the epoch of the node's clock: ``0 <= sec <= 2**31 - 1``
     (int32), ``0 <= nanosec < 10**9`` (uint32).
@@ -62,6 +64,8 @@ def time_fields(t: float, field: str = "stamp") -> tuple[int, int]:
     EncodeError
         ``t`` is NaN, infinite, negative or 2**31 s or later (names ``field``).
     """
+    if isinstance(t, tuple):
+        return stamp_fields(*t, field=field)
     sec, nanosec = divmod(_rounded_ns(t, field, "time"), NS_PER_S)
     if not 0 <= sec <= INT32_MAX:
         raise EncodeError(
@@ -69,6 +73,22 @@ def time_fields(t: float, field: str = "stamp") -> tuple[int, int]:
             f"(int32 sec from 0 to {INT32_MAX} s here)"
         )
     return sec, nanosec
+
+
+def stamp_fields(sec: int, nanosec: int, field: str = "stamp") -> tuple[int, int]:
+    """A Time given as ``(sec, nanosec)`` (e.g. an rclpy Time), checked as :func:`time_fields`.
+
+    Raises
+    ------
+    EncodeError
+        ``sec`` outside 0 .. 2**31 - 1 or ``nanosec`` outside 0 .. 10**9 - 1 (names ``field``).
+    """
+    if not (0 <= sec <= INT32_MAX and 0 <= nanosec < NS_PER_S):
+        raise EncodeError(
+            f"{field}: sec={sec!r}, nanosec={nanosec!r} is outside builtin_interfaces/Time "
+            f"(int32 sec from 0 to {INT32_MAX} s here, nanosec below 10**9)"
+        )
+    return int(sec), int(nanosec)
 
 
 def duration_fields(dt: float, field: str = "duration") -> tuple[int, int]:

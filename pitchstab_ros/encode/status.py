@@ -74,10 +74,10 @@ def encode_status(f: StatusFields, hardware_id: str = "") -> bytes:
 
 
 def encode_diagnostic_array(
-    statuses: Iterable[StatusFields], t: float, hardware_id: str = ""
+    statuses: Iterable[StatusFields], t: float | tuple[int, int], hardware_id: str = ""
 ) -> bytes:
     """The CDR of the diagnostic_msgs/msg/DiagnosticArray of ``statuses``, header stamped ``t``
-    s (frame_id empty).
+    s or ``t = (sec, nanosec)`` (frame_id empty).
 
     Raises
     ------

@@ -1,22 +1,30 @@
-"""Monitor data -> rclpy messages (and message type names -> classes). No physics here.
+"""Monitor data -> what the node publishes (and message type names -> classes). No physics here.
 
-The fields come from :mod:`pitchstab_ros.monitor.outputs` (pure), so the node and the replay's
-output bags carry the same content; this module only builds the rclpy objects.
+The node publishes the CDR bytes of :mod:`pitchstab_ros.encode` (the replay writes the same
+bytes into its output bags). The rclpy messages built here are those bytes read back by rclpy
+(``deserialize_message``), for code and tests that want message objects: one encoder for both.
 """
 
 from __future__ import annotations
 
 import importlib
-import math
 from collections.abc import Iterable, Sequence
 
 from builtin_interfaces.msg import Duration, Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
 
-from pitchstab_ros.monitor import Assessment, Level, StatusFields, envelope_points
-from pitchstab_ros.monitor.outputs import ENVELOPE_JOINT
+from pitchstab_ros.encode import (
+    EnvelopeEncoder,
+    duration_fields,
+    encode_diagnostic_array,
+    encode_multiarray,
+    encode_status,
+    time_fields,
+)
+from pitchstab_ros.monitor import Assessment, Level, StatusFields
 
 __all__ = [
     "LEVEL_BYTES",
@@ -63,89 +71,72 @@ def import_message(msgtype: str) -> type:
 
 
 def time_msg(t: float) -> Time:
-    """builtin_interfaces/Time of ``t`` seconds (>= 0; rounded to the nanosecond)."""
-    ns = round(t * 1e9) if math.isfinite(t) and t > 0.0 else 0
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    """builtin_interfaces/Time of ``t`` seconds, rounded to the nanosecond.
+
+    Raises
+    ------
+    pitchstab_ros.encode.EncodeError
+        ``t`` is not a Time here (NaN, negative, 2**31 s or later).
+    """
+    sec, nanosec = time_fields(t, "stamp")
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def duration_msg(dt: float) -> Duration:
-    """builtin_interfaces/Duration of ``dt`` seconds (rounded to the nanosecond)."""
-    ns = round(dt * 1e9) if math.isfinite(dt) else 0
-    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    """builtin_interfaces/Duration of ``dt`` seconds, rounded to the nanosecond.
+
+    Raises
+    ------
+    pitchstab_ros.encode.EncodeError
+        ``dt`` is NaN, infinite or beyond the int32 seconds.
+    """
+    sec, nanosec = duration_fields(dt, "duration")
+    return Duration(sec=sec, nanosec=nanosec)
 
 
 def status_message(f: StatusFields, hardware_id: str = "") -> DiagnosticStatus:
     """diagnostic_msgs/DiagnosticStatus of ``f`` (``hardware_id`` when ``f`` has none)."""
-    return DiagnosticStatus(
-        level=LEVEL_BYTES[Level(f.level)],
-        name=f.name,
-        message=f.message,
-        hardware_id=f.hardware_id or hardware_id,
-        values=[KeyValue(key=k, value=v) for k, v in f.values],
-    )
+    return deserialize_message(encode_status(f, hardware_id), DiagnosticStatus)
 
 
 def diagnostic_array(
-    statuses: Iterable[StatusFields], stamp: Time, hardware_id: str = ""
-) -> DiagnosticArray:
-    """diagnostic_msgs/DiagnosticArray of the statuses, header stamped ``stamp``."""
-    msg = DiagnosticArray(status=[status_message(s, hardware_id) for s in statuses])
-    msg.header.stamp = stamp
-    return msg
+    statuses: Iterable[StatusFields], stamp: Time | float, hardware_id: str = ""
+) -> bytes:
+    """The CDR bytes of the diagnostic_msgs/DiagnosticArray of the statuses, header stamped
+    ``stamp`` (a Time, or s): what the node publishes on ``/diagnostics`` (the publisher takes
+    the bytes as they are).
+
+    Raises
+    ------
+    pitchstab_ros.encode.EncodeError
+        The stamp is not a Time here, or a string cannot be written (names the field).
+    """
+    t = (stamp.sec, stamp.nanosec) if isinstance(stamp, Time) else stamp
+    return encode_diagnostic_array(statuses, t, hardware_id)
 
 
 def multiarray_message(label: str, data: Sequence[float]) -> Float64MultiArray:
     """std_msgs/Float64MultiArray with one dimension labelled ``label`` (comma-joined names)."""
-    n = len(data)
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n)]
-    msg.layout.data_offset = 0
-    msg.data = [float(x) for x in data]
-    return msg
+    return deserialize_message(encode_multiarray(label, data), Float64MultiArray)
 
 
 def envelope_message(a: Assessment) -> JointTrajectory:
     """trajectory_msgs/JointTrajectory of the predicted |alpha| envelope of ``a``.
 
-    header.stamp = the forecast time ``a.t``; one joint :data:`ENVELOPE_JOINT`; a point per
-    horizon sample (time_from_start, position). No points when there is no forecast.
+    header.stamp = the forecast time ``a.t``; one joint
+    :data:`pitchstab_ros.monitor.outputs.ENVELOPE_JOINT`; a point per horizon sample
+    (time_from_start, position) where the envelope is defined. No points without a forecast.
     """
-    msg = JointTrajectory(joint_names=[ENVELOPE_JOINT])
-    msg.header.stamp = time_msg(a.t)
-    msg.points = [
-        JointTrajectoryPoint(positions=[e], time_from_start=duration_msg(t))
-        for t, e in envelope_points(a)
-    ]
-    return msg
+    return deserialize_message(EnvelopeEncoder().encode(a), JointTrajectory)
 
 
 class EnvelopeMessages:
-    """Builds ``~/envelope`` messages like :func:`envelope_message`, reusing its points.
-
-    A 200-point JointTrajectory costs about 1 ms of Python to build from scratch; the horizon
-    grid is the same tick after tick, so the points (and their time_from_start) are kept and
-    only the positions are written. A message is serialized when it is published, so reusing the
-    points for the next one is safe; do not keep a returned message past the next call.
-    """
+    """Builds ``~/envelope`` messages like :func:`envelope_message`, with one reused encoder
+    (the node itself publishes the encoder's bytes; this is for code that wants messages)."""
 
     def __init__(self) -> None:
-        self._pool: list[JointTrajectoryPoint] = []
-        self._times: list[float] = []
+        self._encoder = EnvelopeEncoder()
 
     def build(self, a: Assessment) -> JointTrajectory:
         """The envelope message of ``a`` (header.stamp = ``a.t``)."""
-        pts = envelope_points(a)
-        pool, times = self._pool, self._times
-        while len(pool) < len(pts):
-            pool.append(JointTrajectoryPoint(positions=[0.0]))
-            times.append(math.nan)
-        for i, (t, e) in enumerate(pts):
-            p = pool[i]
-            if times[i] != t:
-                p.time_from_start = duration_msg(t)
-                times[i] = t
-            p.positions[0] = e
-        msg = JointTrajectory(joint_names=[ENVELOPE_JOINT])
-        msg.header.stamp = time_msg(a.t)
-        msg.points = pool[: len(pts)]
-        return msg
+        return deserialize_message(self._encoder.encode(a), JointTrajectory)

@@ -50,6 +50,7 @@ from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
+from pitchstab_ros.encode import AssessmentEncoder
 from pitchstab_ros.monitor import (
     INPUT_NAMES,
     OUTPUT_TOPICS,
@@ -64,19 +65,11 @@ from pitchstab_ros.monitor import (
     WarningGate,
     diagnostic_statuses,
     load_params_files,
-    multiarray_fields,
     sample_from_message,
     warning_status,
 )
 
-from .convert import (
-    EnvelopeMessages,
-    diagnostic_array,
-    import_message,
-    multiarray_message,
-    status_message,
-    time_msg,
-)
+from .convert import diagnostic_array, import_message, time_msg
 from .params import (
     NODE_NAME,
     check_ros_types,
@@ -138,7 +131,7 @@ class PitchstabMonitor(Node):
         # Processing time of the callbacks that completed ticks (s): to the warning, and in all.
         self._to_warning: deque[float] = deque(maxlen=512)
         self._tick_callback: deque[float] = deque(maxlen=512)
-        self._envelopes = EnvelopeMessages()
+        self._encoder = AssessmentEncoder()  # CDR bytes, as the replay writes them
 
         self._pub_warning = self._publisher("warning", DiagnosticStatus)
         self._pub_coefficients = self._publisher("coefficients", Float64MultiArray)
@@ -177,7 +170,7 @@ class PitchstabMonitor(Node):
 
         # Latch a first status, so that a ground tool sees the monitor before the first tick.
         now = self._now()
-        self._last_warning: DiagnosticStatus | None = None
+        self._last_warning: bytes | None = None  # CDR
         self._last_warning_time = now
         self._publish_warning_fields(
             warning_status(
@@ -200,6 +193,7 @@ class PitchstabMonitor(Node):
 
     # ------------------------------------------------------------------ set-up
     def _publisher(self, key: str, msg_type: type):
+        """The publisher of output ``key``; it is given the encoders' CDR ``bytes``."""
         topic = OUTPUT_TOPICS[key]
         return self.create_publisher(msg_type, topic.name, output_qos(topic))
 
@@ -320,21 +314,22 @@ class PitchstabMonitor(Node):
 
     # ------------------------------------------------------------------ publishing
     def _publish_assessments(self, assessments: Sequence[Assessment], t0: float = math.nan) -> None:
+        """Publish each tick: the warning first (when the gate says so: the urgent one), then
+        the coefficients, the forecast and the envelope, all as the encoders' CDR."""
         name = self.get_name()
+        enc = self._encoder
         for a in assessments:
-            if self._gate.should_publish(a):  # first: the warning is the urgent one
+            if self._gate.should_publish(a):
                 self._publish_warning_fields(warning_status(a, name, self._hardware_id))
                 if not math.isnan(t0):
                     self._to_warning.append(time.perf_counter() - t0)
-            label, data = multiarray_fields(a, "coefficients")
-            self._pub_coefficients.publish(multiarray_message(label, data))
-            label, data = multiarray_fields(a, "forecast")
-            self._pub_forecast.publish(multiarray_message(label, data))
-            self._pub_envelope.publish(self._envelopes.build(a))
+            self._pub_coefficients.publish(enc.coefficients(a))
+            self._pub_forecast.publish(enc.forecast(a))
+            self._pub_envelope.publish(enc.envelope(a))
             self._ticks += 1
 
     def _publish_warning_fields(self, fields: StatusFields) -> None:
-        msg = status_message(fields, self._hardware_id)
+        msg = self._encoder.status(fields, self._hardware_id)
         self._pub_warning.publish(msg)
         self._last_warning = msg
         self._last_warning_time = self._now()

@@ -9,7 +9,13 @@ stamps make the node's samples independent of how the topics interleave on arriv
 std_msgs/Float64 sample that overtook its /clock would be stamped one step early).
 ``pitchstab_replay`` runs the same bag with the same parameter files. The
 two must agree: the same warnings (level, reason) at the same times, and the coefficient vectors
-of every forecast tick equal to a tight tolerance. Decoded messages are compared, not CDR bytes.
+of every forecast tick equal to a tight tolerance (decoded messages). And, received raw (CDR),
+the same BYTES for the same assessments on every output topic: ``~/coefficients``,
+``~/forecast`` and ``~/envelope`` of every tick, and the sequence of distinct ``~/warning``
+statuses (the latched repeats of the node's timer aside). Both go through
+:mod:`pitchstab_ros.encode`; ``/diagnostics`` differs in content (the node's own status, the
+input rates on the node clock), so there both are shown to be the encoder's bytes of what they
+hold (decoded and encoded again, identical, zero padding included).
 """
 
 from __future__ import annotations
@@ -31,8 +37,10 @@ from node_harness import (
 
 from pitchstab_ros import paths
 from pitchstab_ros.bag import QOS_SENSOR_DATA, BagWriter, make_message, open_bag
+from pitchstab_ros.monitor import OUTPUT_TOPICS
 from pitchstab_ros.physics import R_AIR
 from pitchstab_ros.replay import ReplayOptions, replay_bag
+from pitchstab_ros.ros.convert import import_message
 
 pytestmark = pytest.mark.ros
 
@@ -107,8 +115,18 @@ def flight(tmp_path_factory) -> tuple[Path, Path, list[tuple[int, str, dict]]]:
     return bag, params, events
 
 
+OUT = {
+    "warning": "/pitchstab_monitor/warning",
+    "coefficients": "/pitchstab_monitor/coefficients",
+    "forecast": "/pitchstab_monitor/forecast",
+    "envelope": "/pitchstab_monitor/envelope",
+    "diagnostics": "/diagnostics",
+}
+MSGTYPES = {k: t.msgtype for k, t in OUTPUT_TOPICS.items()}
+
+
 @pytest.fixture(scope="module")
-def replayed(flight, tmp_path_factory) -> tuple[list[list[float]], list]:
+def replayed_bag(flight, tmp_path_factory) -> Path:
     bag, params, _events = flight
     out = tmp_path_factory.mktemp("replay") / "out"
     opts = ReplayOptions(
@@ -117,19 +135,32 @@ def replayed(flight, tmp_path_factory) -> tuple[list[list[float]], list]:
         write_inputs=False,
     )
     replay_bag(bag, opts)
-    src = open_bag(out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def replayed(replayed_bag) -> tuple[list[list[float]], list]:
+    src = open_bag(replayed_bag)
     coeffs = [list(m.msg.data) for m in src.messages(["/pitchstab_monitor/coefficients"])]
     warnings = [m.msg for m in src.messages(["/pitchstab_monitor/warning"])]
     return coeffs, warnings
 
 
 @pytest.fixture(scope="module")
-def live(flight, tmp_path_factory) -> tuple[list[list[float]], list]:
+def replayed_raw(replayed_bag) -> dict[str, list[bytes]]:
+    """The CDR of each output topic in the replay's output bag, in order."""
+    raw: dict[str, list[bytes]] = {k: [] for k in OUT}
+    by_topic = {v: k for k, v in OUT.items()}
+    for _t, topic, data in open_bag(replayed_bag).raw_messages(list(OUT.values())):
+        raw[by_topic[topic]].append(bytes(data))
+    return raw
+
+
+@pytest.fixture(scope="module")
+def live_run(flight, tmp_path_factory) -> tuple[list[list[float]], list, dict[str, list[bytes]]]:
     from diagnostic_msgs.msg import DiagnosticStatus
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
-
-    from pitchstab_ros.ros.convert import import_message
 
     _bag, types_params, events = flight
     tmp = tmp_path_factory.mktemp("live")
@@ -160,12 +191,17 @@ def live(flight, tmp_path_factory) -> tuple[list[list[float]], list]:
         n.create_subscription(
             DiagnosticStatus, "/pitchstab_monitor/warning", warnings.append, RELIABLE_DEEP
         )
+        raw: dict[str, list[bytes]] = {k: [] for k in OUT}
+        for key, topic in OUT.items():  # the same topics received raw: the bytes published
+            n.create_subscription(
+                import_message(MSGTYPES[key]), topic, raw[key].append, RELIABLE_DEEP, raw=True
+            )
         matched = probe.spin_until(
             lambda: (
                 node.alive()
                 and clock.get_subscription_count() > 0
                 and all(p.get_subscription_count() > 0 for p in pubs.values())
-                and n.count_publishers("/pitchstab_monitor/coefficients") > 0
+                and all(n.count_publishers(t) > 0 for t in OUT.values())
             ),
             timeout=30.0,
         )
@@ -184,13 +220,22 @@ def live(flight, tmp_path_factory) -> tuple[list[list[float]], list]:
                 pubs[name].publish(_rclpy_message(cls[name], fields))
             probe.spin_once(0.0)
         n_ticks = math.floor(LIVE_UNTIL_S * 10.0 + 1e-9)  # ticks 0 .. 44.9 s complete
-        done = probe.spin_until(lambda: len(coeffs) >= n_ticks, timeout=60.0)
+        done = probe.spin_until(
+            lambda: min(len(coeffs), len(raw["forecast"]), len(raw["envelope"])) >= n_ticks,
+            timeout=60.0,
+        )
         assert done, f"{len(coeffs)} of {n_ticks} ticks arrived:\n" + node.log()[-2000:]
         assert node.alive(), node.log()[-2000:]
-        return coeffs[:n_ticks], warnings
+        return coeffs[:n_ticks], warnings, raw
     finally:
         probe.close()
         node.stop()
+
+
+@pytest.fixture(scope="module")
+def live(live_run) -> tuple[list[list[float]], list]:
+    coeffs, warnings, _raw = live_run
+    return coeffs, warnings
 
 
 def _rclpy_message(cls, fields: dict):
@@ -244,3 +289,75 @@ def test_same_warnings_at_the_same_times(live, replayed):
     assert [c[:2] for c in live_changes] == [c[:2] for c in replay_changes]
     for lc, rc in zip(live_changes, replay_changes, strict=True):
         assert lc[2] == pytest.approx(rc[2], abs=1e-9, nan_ok=True), (lc, rc)
+
+
+def _wire(cdr: bytes) -> bytes:
+    """``cdr`` as a raw subscription receives it: DDS (Fast-DDS) delivers a payload padded with
+    zeros to a multiple of 4 bytes (the RTPS submessage alignment; the encapsulation options say
+    nothing of it), so the replay's bag bytes are compared padded so."""
+    return cdr + bytes(-len(cdr) % 4)
+
+
+def _distinct(raw: list[bytes]) -> list[bytes]:
+    """Without consecutive repeats (the latched warning again from the 1 Hz timer)."""
+    return [b for i, b in enumerate(raw) if i == 0 or b != raw[i - 1]]
+
+
+def _warning_t(cdr: bytes) -> float:
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.serialization import deserialize_message
+
+    kv = key_values(deserialize_message(cdr, DiagnosticStatus))
+    return math.nan if kv.get("reason") == "stale_input" else float(kv.get("t", "nan"))
+
+
+@pytest.mark.parametrize("key", ["coefficients", "forecast", "envelope"])
+def test_same_bytes_every_tick(live_run, replayed_raw, key):
+    """The same CDR, byte for byte, at every forecast tick of the live window."""
+    live_raw = live_run[2][key]
+    replay_raw = replayed_raw[key]
+    n = math.floor(LIVE_UNTIL_S * 10.0 + 1e-9)
+    assert len(live_raw) >= n and len(replay_raw) >= n, (len(live_raw), len(replay_raw))
+    differ = [i for i in range(n) if live_raw[i] != _wire(replay_raw[i])]
+    assert not differ, f"{key}: ticks {differ[:5]} differ in their bytes"
+    if key == "envelope":  # full envelopes, not empty ones, were compared
+        assert max(len(b) for b in live_raw[:n]) > 32 * 100
+
+
+def test_same_warning_bytes(live_run, replayed_raw):
+    """Every distinct ~/warning status of the window, byte for byte (the start-up status,
+    which a subscriber may join too late for, and STALE ones of the node's clock aside)."""
+
+    def window(raw: list[bytes]) -> list[bytes]:
+        return [b for b in _distinct(raw) if _warning_t(b) <= LIVE_UNTIL_S - 0.1]
+
+    live_w, replay_w = window(live_run[2]["warning"]), window(replayed_raw["warning"])
+    assert len(live_w) > 10, len(live_w)
+    assert live_w == [_wire(b) for b in replay_w]
+
+
+def test_diagnostics_are_the_encoders_bytes(live_run, replayed_raw):
+    """/diagnostics of both: decoded and encoded again, the same bytes (padding included)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    from pitchstab_ros.encode import encode_diagnostic_array
+    from pitchstab_ros.monitor import Level, StatusFields
+
+    for raw in (live_run[2]["diagnostics"], replayed_raw["diagnostics"]):
+        assert len(raw) >= 5
+        for cdr in raw:
+            m = deserialize_message(cdr, DiagnosticArray)
+            statuses = [
+                StatusFields(
+                    Level(s.level[0]),
+                    s.name,
+                    s.message,
+                    s.hardware_id,
+                    tuple((kv.key, kv.value) for kv in s.values),
+                )
+                for s in m.status
+            ]
+            stamp = (m.header.stamp.sec, m.header.stamp.nanosec)
+            ours = encode_diagnostic_array(statuses, stamp)
+            assert cdr in (ours, _wire(ours))  # the bag holds the CDR, DDS delivers it padded
