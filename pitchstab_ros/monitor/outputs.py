@@ -1,7 +1,8 @@
 """Assessment -> message fields as pure data: the shells build rclpy or rosbags messages from them.
 
-The names, types and QoS of the output topics (DESIGN.md) live here once, so the live node and the
-replay's output bag cannot disagree.
+The names, types and QoS of the output topics (docs/interface.md) live here once, so the live
+node and the replay's output bag cannot disagree; :mod:`pitchstab_ros.encode` lays the fields
+out as CDR for both.
 """
 
 from __future__ import annotations
@@ -104,8 +105,8 @@ def warning_status(
     """The ``~/warning`` status of an assessment.
 
     ``values`` in order: regime, reason, critical_altitude_m, time_to_critical_s,
-    effective_damping_ratio, envelope_ratio_at_horizon (the DESIGN contract), then t, b, c,
-    sonin_indicator, envelope_rate, damping_ratio, critical_altitude_paper_m,
+    effective_damping_ratio, envelope_ratio_at_horizon (the contract of docs/interface.md), then
+    t, b, c, sonin_indicator, envelope_rate, damping_ratio, critical_altitude_paper_m,
     critical_altitude_allen_m, alpha_amplitude, forecast_score.
     """
     values = (

@@ -47,111 +47,128 @@ def _level_bands(ax: plt.Axes, t: np.ndarray, level: np.ndarray) -> None:
             start = i
 
 
-def write_report(
-    out_dir: Path,
-    summary: Summary,
-    trace: Trace,
-    inputs: Mapping[str, tuple[array[float], array[float]]],
-) -> Path:
-    """Write the plots, ``summary.json`` and ``index.html`` into ``out_dir``; return the page."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    c = {k: np.asarray(v, dtype=float) for k, v in trace.cols.items()}
-    t, level = c["t"], c["level"]
-    t0 = float(t[0]) if t.size else 0.0
-    figures: list[tuple[str, str]] = []
+class _Figures:
+    """Saves the figures into the report directory, remembering (file, caption) in order."""
 
-    def save(fig: plt.Figure, name: str, caption: str) -> None:
+    def __init__(self, out_dir: Path) -> None:
+        self.out_dir = out_dir
+        self.saved: list[tuple[str, str]] = []
+
+    def save(self, fig: plt.Figure, name: str, caption: str) -> None:
         fig.tight_layout()
-        fig.savefig(out_dir / name, dpi=110)
+        fig.savefig(self.out_dir / name, dpi=110)
         plt.close(fig)
-        figures.append((name, caption))
+        self.saved.append((name, caption))
 
-    # inputs against time
-    names = [n for n in ("velocity", "altitude", "density", "pressure", "temperature", "thrust")
-             if n in inputs and len(inputs[n][0])]  # fmt: skip
-    if names:
-        fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.1 * len(names)), sharex=True)
-        axes = np.atleast_1d(axes)
-        units = {"velocity": "V, m/s", "altitude": "altitude, m", "density": "rho, kg/m^3",
-                 "pressure": "p, Pa", "temperature": "T, deg C", "thrust": "thrust, N"}  # fmt: skip
-        for ax, n in zip(axes, names, strict=True):
-            ti, vi = _thin(np.asarray(inputs[n][0]), np.asarray(inputs[n][1]))
-            ax.plot(ti - t0, vi, lw=0.8)
-            ax.set_ylabel(units[n])
-            if n == "density" and np.all(vi > 0):
-                ax.set_yscale("log")
-            _level_bands(ax, t - t0, level)
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel(f"time since first tick, s (t0 = {t0:.3f} s)")
-        save(fig, "inputs.png", "Inputs against time, shaded by warning level")
 
-    if t.size:
-        tt = t - t0
-        fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
-        axes[0].plot(tt, c["b"], lw=0.9, label="b, 1/s")
-        axes[0].set_ylabel("b, 1/s")
-        axes[0].axhline(0.0, color="k", lw=0.5)
-        axes[1].plot(tt, c["c"], lw=0.9, color="tab:orange")
-        axes[1].set_ylabel("c, 1/s^2")
-        axes[1].axhline(0.0, color="k", lw=0.5)
-        axes[2].plot(tt, c["damping_ratio"], lw=0.9, label="frozen b/(2 sqrt c)")
-        axes[2].plot(tt, c["effective_damping_ratio"], lw=0.9, label="effective r/sqrt c")
-        axes[2].axhline(0.0, color="k", lw=0.5)
-        axes[2].set_ylabel("damping ratio")
-        axes[2].legend(loc="best", fontsize=8)
-        for ax in axes:
-            _level_bands(ax, tt, level)
-            ax.grid(alpha=0.3)
-        axes[-1].set_xlabel("time since first tick, s")
-        save(fig, "coefficients.png", "Coefficients b, c and damping ratios against time")
+_INPUT_UNITS = {"velocity": "V, m/s", "altitude": "altitude, m", "density": "rho, kg/m^3",
+                "pressure": "p, Pa", "temperature": "T, deg C", "thrust": "thrust, N"}  # fmt: skip
 
-        fig, ax = plt.subplots(figsize=(9, 3.6))
-        ax.plot(tt, c["altitude"] / 1000.0, lw=1.0, color="k", label="altitude flown")
-        ax.plot(tt, c["critical_altitude_m"] / 1000.0, lw=1.0, label="critical altitude (exact)")
-        ax.plot(tt, c["critical_altitude_paper_m"] / 1000.0, lw=0.8, ls="--",
-                label="paper's form")  # fmt: skip
-        ax.plot(tt, c["critical_altitude_allen_m"] / 1000.0, lw=0.8, ls=":", label="Allen")
-        ax.set_ylabel("km")
-        ax.set_xlabel("time since first tick, s")
-        ax.legend(loc="best", fontsize=8)
+
+def _plot_inputs(
+    figs: _Figures,
+    inputs: Mapping[str, tuple[array[float], array[float]]],
+    t: np.ndarray,
+    level: np.ndarray,
+    t0: float,
+) -> None:
+    """The inputs against time, shaded by warning level."""
+    names = [n for n in _INPUT_UNITS if n in inputs and len(inputs[n][0])]
+    if not names:
+        return
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.1 * len(names)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, n in zip(axes, names, strict=True):
+        ti, vi = _thin(np.asarray(inputs[n][0]), np.asarray(inputs[n][1]))
+        ax.plot(ti - t0, vi, lw=0.8)
+        ax.set_ylabel(_INPUT_UNITS[n])
+        if n == "density" and np.all(vi > 0):
+            ax.set_yscale("log")
+        _level_bands(ax, t - t0, level)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel(f"time since first tick, s (t0 = {t0:.3f} s)")
+    figs.save(fig, "inputs.png", "Inputs against time, shaded by warning level")
+
+
+def _plot_coefficients(figs: _Figures, c: dict[str, np.ndarray], tt: np.ndarray) -> None:
+    """b, c and the damping ratios against time."""
+    level = c["level"]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
+    axes[0].plot(tt, c["b"], lw=0.9, label="b, 1/s")
+    axes[0].set_ylabel("b, 1/s")
+    axes[0].axhline(0.0, color="k", lw=0.5)
+    axes[1].plot(tt, c["c"], lw=0.9, color="tab:orange")
+    axes[1].set_ylabel("c, 1/s^2")
+    axes[1].axhline(0.0, color="k", lw=0.5)
+    axes[2].plot(tt, c["damping_ratio"], lw=0.9, label="frozen b/(2 sqrt c)")
+    axes[2].plot(tt, c["effective_damping_ratio"], lw=0.9, label="effective r/sqrt c")
+    axes[2].axhline(0.0, color="k", lw=0.5)
+    axes[2].set_ylabel("damping ratio")
+    axes[2].legend(loc="best", fontsize=8)
+    for ax in axes:
         _level_bands(ax, tt, level)
         ax.grid(alpha=0.3)
-        save(fig, "critical_altitude.png", "Critical altitude forecast against time")
+    axes[-1].set_xlabel("time since first tick, s")
+    figs.save(fig, "coefficients.png", "Coefficients b, c and damping ratios against time")
 
-        fig, ax = plt.subplots(figsize=(9, 2.4))
-        ax.step(tt, level, where="post", color="k", lw=1.0)
-        ax.set_yticks(list(_LEVEL_NAMES), list(_LEVEL_NAMES.values()))
-        ax.set_ylim(-0.3, 3.3)
-        ax.set_xlabel("time since first tick, s")
-        _level_bands(ax, tt, level)
+
+def _plot_critical_altitude(figs: _Figures, c: dict[str, np.ndarray], tt: np.ndarray) -> None:
+    """The critical altitude forecasts with the altitude flown, against time."""
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    ax.plot(tt, c["altitude"] / 1000.0, lw=1.0, color="k", label="altitude flown")
+    ax.plot(tt, c["critical_altitude_m"] / 1000.0, lw=1.0, label="critical altitude (exact)")
+    ax.plot(tt, c["critical_altitude_paper_m"] / 1000.0, lw=0.8, ls="--",
+            label="paper's form")  # fmt: skip
+    ax.plot(tt, c["critical_altitude_allen_m"] / 1000.0, lw=0.8, ls=":", label="Allen")
+    ax.set_ylabel("km")
+    ax.set_xlabel("time since first tick, s")
+    ax.legend(loc="best", fontsize=8)
+    _level_bands(ax, tt, c["level"])
+    ax.grid(alpha=0.3)
+    figs.save(fig, "critical_altitude.png", "Critical altitude forecast against time")
+
+
+def _plot_levels(figs: _Figures, level: np.ndarray, tt: np.ndarray) -> None:
+    """The warning level against time."""
+    fig, ax = plt.subplots(figsize=(9, 2.4))
+    ax.step(tt, level, where="post", color="k", lw=1.0)
+    ax.set_yticks(list(_LEVEL_NAMES), list(_LEVEL_NAMES.values()))
+    ax.set_ylim(-0.3, 3.3)
+    ax.set_xlabel("time since first tick, s")
+    _level_bands(ax, tt, level)
+    ax.grid(alpha=0.3)
+    figs.save(fig, "warnings.png", "Warning level against time")
+
+
+def _plot_vs_altitude(figs: _Figures, c: dict[str, np.ndarray]) -> None:
+    """b, c, the damping ratios and the envelope rate against altitude (a flight profile)."""
+    alt = c["altitude"] / 1000.0
+    if not np.isfinite(alt).any():
+        return
+    fig, axes = plt.subplots(1, 4, figsize=(12, 4.2), sharey=True)
+    for ax, (key, label) in zip(
+        axes,
+        [
+            ("b", "b, 1/s"),
+            ("c", "c, 1/s^2"),
+            ("effective_damping_ratio", "damping ratio"),
+            ("envelope_rate", "envelope rate r, 1/s"),
+        ],
+        strict=True,
+    ):
+        ax.plot(c[key], alt, lw=0.9)
+        if key == "effective_damping_ratio":
+            ax.plot(c["damping_ratio"], alt, lw=0.8, ls="--", label="frozen")
+            ax.legend(fontsize=8)
+        ax.axvline(0.0, color="k", lw=0.5)
+        ax.set_xlabel(label)
         ax.grid(alpha=0.3)
-        save(fig, "warnings.png", "Warning level against time")
+    axes[0].set_ylabel("altitude, km")
+    figs.save(fig, "vs_altitude.png", "Coefficients against altitude")
 
-        alt = c["altitude"] / 1000.0
-        if np.isfinite(alt).any():
-            fig, axes = plt.subplots(1, 4, figsize=(12, 4.2), sharey=True)
-            for ax, (key, label) in zip(
-                axes,
-                [
-                    ("b", "b, 1/s"),
-                    ("c", "c, 1/s^2"),
-                    ("effective_damping_ratio", "damping ratio"),
-                    ("envelope_rate", "envelope rate r, 1/s"),
-                ],
-                strict=True,
-            ):
-                ax.plot(c[key], alt, lw=0.9)
-                if key == "effective_damping_ratio":
-                    ax.plot(c["damping_ratio"], alt, lw=0.8, ls="--", label="frozen")
-                    ax.legend(fontsize=8)
-                ax.axvline(0.0, color="k", lw=0.5)
-                ax.set_xlabel(label)
-                ax.grid(alpha=0.3)
-            axes[0].set_ylabel("altitude, km")
-            save(fig, "vs_altitude.png", "Coefficients against altitude")
 
-    (out_dir / "summary.json").write_text(json.dumps(summary.to_json(), indent=2), "utf-8")
-    page = out_dir / "index.html"
+def _page(summary: Summary, figures: list[tuple[str, str]], t0: float) -> str:
+    """The HTML page: the summary, the warnings table, the figures."""
     rows = "\n".join(
         f"<tr><td>{w['t'] - t0:+.2f}</td><td>{w['altitude'] / 1000.0:.2f}</td>"
         f"<td class='l{w['level']}'>{w['level']}</td><td>{html.escape(w['reason'])}</td>"
@@ -163,8 +180,7 @@ def write_report(
         "</figcaption></figure>"
         for n, cap in figures
     )
-    page.write_text(
-        f"""<!DOCTYPE html>
+    return f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>pitchstab replay: {html.escape(summary.bag)}</title>
 <style>body{{font-family:sans-serif;max-width:1200px;margin:auto}} pre{{background:#f4f4f4;
 padding:1em;overflow-x:auto}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;
@@ -180,7 +196,29 @@ padding:2px 6px}} .lERROR{{background:#ffcdd2}} .lWARN{{background:#fff9c4}}
 <h2>Plots</h2>
 {imgs}
 </body></html>
-""",
-        "utf-8",
-    )
+"""
+
+
+def write_report(
+    out_dir: Path,
+    summary: Summary,
+    trace: Trace,
+    inputs: Mapping[str, tuple[array[float], array[float]]],
+) -> Path:
+    """Write the plots, ``summary.json`` and ``index.html`` into ``out_dir``; return the page."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    c = {k: np.asarray(v, dtype=float) for k, v in trace.cols.items()}
+    t, level = c["t"], c["level"]
+    t0 = float(t[0]) if t.size else 0.0
+    figs = _Figures(out_dir)
+    _plot_inputs(figs, inputs, t, level, t0)
+    if t.size:
+        tt = t - t0
+        _plot_coefficients(figs, c, tt)
+        _plot_critical_altitude(figs, c, tt)
+        _plot_levels(figs, level, tt)
+        _plot_vs_altitude(figs, c)
+    (out_dir / "summary.json").write_text(json.dumps(summary.to_json(), indent=2), "utf-8")
+    page = out_dir / "index.html"
+    page.write_text(_page(summary, figs.saved, t0), "utf-8")
     return page

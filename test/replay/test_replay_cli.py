@@ -1,7 +1,7 @@
 """pitchstab_replay on real MCAP flight bags: output bag, summary, report, exit codes, mapping.
 
-Expected values are independent of the replay: the output topics, types and QoS are DESIGN.md's
-table (written out here), the assessments are those of a Monitor fed directly with
+Expected values are independent of the replay: the output topics, types and QoS are the table
+of docs/interface.md (written out here), the assessments are those of a Monitor fed directly with
 ``sample_from_message`` of every decoded input message, the input copy is compared byte for byte
 with the source bag.
 """
@@ -29,7 +29,7 @@ from pitchstab_ros.monitor import (
 from pitchstab_ros.replay import ReplayOptions, ns_to_seconds, replay_bag
 from pitchstab_ros.replay.cli import main
 
-# DESIGN.md "Outputs": topic -> (type, reliability, durability, depth)
+# docs/interface.md "Outputs": topic -> (type, reliability, durability, depth)
 DESIGN_OUTPUTS = {
     "/pitchstab_monitor/warning": (
         "diagnostic_msgs/msg/DiagnosticStatus",

@@ -1,4 +1,4 @@
-"""pitchstab_replay over the bags rosbag2 itself wrote (../shared/interop/rosbag2).
+"""pitchstab_replay over the bags rosbag2 itself wrote (test/data/rosbag2/PROVENANCE.md).
 
 None carries flight telemetry: each topic bag must be read without error and the replay must
 exit 3 with one line naming the missing inputs and listing the bag's topics and types (taken
