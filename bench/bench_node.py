@@ -12,7 +12,7 @@ Prints figures; never collected by pytest. Each part runs real processes:
    rates at each offered rate (target >= 0.8); the machine's noise is seen in the spread.
 2. Warning latency. The node runs the 4 stamped inputs of a pressure/temperature configuration
    (TwistStamped velocity, PointStamped altitude, FluidPressure, Temperature; thrust not used) at
-   4 x 1 kHz, paced on absolute deadlines, in a flight whose speed alternates hold, decelerate,
+   4 x 100 Hz and 4 x 1 kHz, paced on absolute deadlines, in a flight whose speed alternates hold, decelerate,
    hold, accelerate every 0.1 s, so the level changes (OK <-> ERROR "envelope growing") about 10
    times a second (50 Hz ticks, 0.05 s filter, no debounce). A receiver process records the
    arrival of every ~/warning and of the ~/envelope that follows it (its header.stamp is the tick
@@ -23,7 +23,8 @@ Prints figures; never collected by pytest. Each part runs real processes:
    bare rclpy relay on the same path (same inputs, QoS and executor; publishes a warning-sized
    status and a header-only envelope on every tick, no monitor), which is the floor of the
    machine for two DDS hops. The node's own processing times (callback entry -> warning
-   published; whole tick callback) come from its diagnostics status.
+   published; whole tick callback: the monitor's tick and every output published, target median
+   <= 0.3 ms) come from its diagnostics status.
 
 Run:  .venv/bin/python bench/bench_node.py [--quick] [--only throughput|latency] [--runs N]
       (full: about 5 minutes; --quick: about 1.5 minutes)
@@ -184,7 +185,8 @@ def role_bare(args) -> None:
 
 
 def role_flight(args) -> None:
-    """Publish the latency flight at 4 x 1 kHz on absolute deadlines; save send times."""
+    """Publish the latency flight at 4 x ``--rate`` Hz (default 1 kHz) on absolute deadlines;
+    save send times."""
     import rclpy
     from geometry_msgs.msg import PointStamped, TwistStamped
     from rclpy.qos import QoSProfile
@@ -208,7 +210,8 @@ def role_flight(args) -> None:
     _wait_matched(node, list(pubs.values()))
     rho = 1.225 * math.exp(-LAT_Y / 7000.0)
     p_static = rho * physics.R_AIR * (TEMPERATURE_C + 273.15)
-    n_rounds = int(args.duration * LAT_RATE_HZ)
+    rate = args.rate or LAT_RATE_HZ
+    n_rounds = int(args.duration * rate)
     stamps = np.zeros(n_rounds, dtype=np.int64)
     sends = np.zeros(n_rounds, dtype=np.int64)
     lateness = np.zeros(n_rounds, dtype=np.int64)
@@ -216,7 +219,7 @@ def role_flight(args) -> None:
     msgs["altitude"].point.z = LAT_Y
     msgs["pressure"].fluid_pressure = p_static
     msgs["temperature"].temperature = TEMPERATURE_C
-    period_ns = round(1e9 / LAT_RATE_HZ)
+    period_ns = round(1e9 / rate)
     wall0 = (time.time_ns() // period_ns + 200) * period_ns  # 0.2 s ahead, on the ms grid
     mono0 = time.monotonic_ns() + (wall0 - time.time_ns())
     print(f"START {mono0}", flush=True)
@@ -229,7 +232,7 @@ def role_flight(args) -> None:
         lateness[i] = now - due
         st_ns = wall0 + i * period_ns
         sec, nsec = divmod(st_ns, 1_000_000_000)
-        msgs["velocity"].twist.linear.x = lat_speed(i / LAT_RATE_HZ)
+        msgs["velocity"].twist.linear.x = lat_speed(i / rate)
         for name in LAT_INPUTS:
             m = msgs[name]
             m.header.stamp.sec = sec
@@ -440,8 +443,9 @@ def throughput(env, tmp: Path, tap: DiagnosticsTap, duration: float, rate: float
     return results, offered
 
 
-def latency(env, tmp: Path, duration: float, subject: str = "node") -> dict:
-    """Warning latency of ``subject``: "node" (the monitor) or "relay" (the bare baseline)."""
+def latency(env, tmp: Path, duration: float, subject: str = "node", rate: float = LAT_RATE_HZ):
+    """Warning latency of ``subject``: "node" (the monitor) or "relay" (the bare baseline), with
+    the 4 stamped inputs at ``rate`` Hz each."""
     params = tmp / "latency.yaml"
     vehicle_file = CONFIG / "vehicles" / "finned_missile.yaml"
     params.write_text(
@@ -454,24 +458,25 @@ def latency(env, tmp: Path, duration: float, subject: str = "node") -> dict:
         "      velocity: {type: geometry_msgs/msg/TwistStamped}\n"
         "      altitude: {type: geometry_msgs/msg/PointStamped}\n"
     )
-    node_log = tmp / f"lat_{subject}.log"
+    subject_rate = f"{subject}_{rate:g}hz"
+    node_log = tmp / f"lat_{subject_rate}.log"
     if subject == "node":
         node = spawn(_node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params]), env, node_log)
     else:
         node = spawn(_me("relay"), env, node_log)
-    rec_out = tmp / f"events_{subject}.json"
-    rec_log = tmp / f"receiver_{subject}.log"
+    rec_out = tmp / f"events_{subject_rate}.json"
+    rec_log = tmp / f"receiver_{subject_rate}.log"
     rec = spawn(_me("receiver", "--out", str(rec_out)), env, rec_log)
     deadline = time.monotonic() + 60
     while "READY" not in rec_log.read_text():
         if time.monotonic() > deadline or rec.poll() is not None:
             raise SystemExit(f"receiver not ready:\n{rec_log.read_text()}")
         time.sleep(0.05)
-    sends_file = tmp / f"sends_{subject}.npz"
+    sends_file = tmp / f"sends_{subject_rate}.npz"
     pub = spawn(
-        _me("flight", "--duration", str(duration), "--out", str(sends_file)),
+        _me("flight", "--duration", str(duration), "--rate", str(rate), "--out", str(sends_file)),
         env,
-        tmp / f"flight_{subject}.log",
+        tmp / f"flight_{subject_rate}.log",
     )
     pub.wait(duration + 120)
     _stop(rec)
@@ -514,6 +519,44 @@ def latency(env, tmp: Path, duration: float, subject: str = "node") -> dict:
         "rounds": int(stamps.size),
         "node_log": node_log.read_text()[-2000:],
     }
+
+
+def _latency_table(env, tmp: Path, lat_s: float, rate: float) -> None:
+    """Warning latency and the node's tick callback at 4 stamped inputs x ``rate`` Hz, beside the
+    bare relay's latency in the same run."""
+    print(
+        f"\n== warning latency, 4 stamped inputs x {rate:g} Hz, {LAT_TICK_HZ:g} Hz ticks, "
+        f"{lat_s:g} s =="
+    )
+    p99 = {}
+    for subject, what in (
+        ("relay", "bare rclpy relay (no monitor)"),
+        ("node", "monitor node"),
+    ):
+        lat = latency(env, tmp, lat_s, subject, rate)
+        print(f"  {what}:")
+        rows = (("changes", "level changes (threshold crossings)"), ("all", "every warning"))
+        for key, label in rows if subject == "node" else rows[1:]:
+            x = lat[key]
+            print(
+                f"    {label:36s}: n={x.size:5d}  p50 {pct(x, 50):6.3f} ms  "
+                f"p99 {pct(x, 99):6.3f} ms  max {np.max(x) if x.size else math.nan:6.3f} ms"
+            )
+        p99[subject] = pct(lat["all"], 99)
+        if subject == "node":
+            timing = lat["node_timing"]
+            print(f"    inside the node, ms (last 512 ticks): {timing}")
+            print(
+                f"    tick_callback median {timing.get('tick_callback_ms.median', '?')} ms "
+                f"(target <= 0.3); warning p99 {p99['node']:.3f} ms (target <= 2), "
+                f"{p99['node'] / p99['relay']:.2f} x the relay's (target <= 1.5)"
+            )
+            if lat["changes"].size == 0:
+                print("    (no level changes seen; node log tail:)\n" + lat["node_log"])
+        print(
+            f"    publisher pacing: p99 lateness {lat['pub_late_p99_ms']:.3f} ms over "
+            f"{lat['rounds']} rounds"
+        )
 
 
 def main() -> None:
@@ -577,34 +620,11 @@ def main() -> None:
             f"node {[round(x) for x in res['node']]})"
         )
 
-    print(
-        f"\n== warning latency, 4 stamped inputs x {LAT_RATE_HZ:g} Hz, {LAT_TICK_HZ:g} Hz ticks, "
-        f"{lat_s:g} s =="
-    )
     if args.only == "throughput":
         tap.node.destroy_node()
         return
-    for subject, what in (
-        ("relay", "bare rclpy relay (no monitor)"),
-        ("node", "monitor node"),
-    ):
-        lat = latency(env, tmp, lat_s, subject)
-        print(f"  {what}:")
-        rows = (("changes", "level changes (threshold crossings)"), ("all", "every warning"))
-        for key, label in rows if subject == "node" else rows[1:]:
-            x = lat[key]
-            print(
-                f"    {label:36s}: n={x.size:5d}  p50 {pct(x, 50):6.3f} ms  "
-                f"p99 {pct(x, 99):6.3f} ms  max {np.max(x) if x.size else math.nan:6.3f} ms"
-            )
-        if subject == "node":
-            print(f"    inside the node, ms (last 512 ticks): {lat['node_timing']}")
-            if lat["changes"].size == 0:
-                print("    (no level changes seen; node log tail:)\n" + lat["node_log"])
-        print(
-            f"    publisher pacing: p99 lateness {lat['pub_late_p99_ms']:.3f} ms over "
-            f"{lat['rounds']} rounds"
-        )
+    for rate in (100.0, LAT_RATE_HZ):
+        _latency_table(env, tmp, lat_s, rate)
     tap.node.destroy_node()
 
 

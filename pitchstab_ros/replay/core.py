@@ -267,6 +267,7 @@ class _Replay:
         self.offsets: deque[float] = deque(maxlen=64)
         self.offset_bound = -math.inf
         self.timer_due = -math.inf
+        self.clock_from = -math.inf  # bag time before which on_clock has nothing to do
         self.now = math.nan
         self.n_read = 0
         self.interrupted = False
@@ -303,6 +304,7 @@ class _Replay:
         if t_clock < self.timer_due:
             return
         self.timer_due = t_clock + TIMER_PERIOD_S
+        self._clock_from()
         try:
             ticks = self.monitor.advance(t_clock)
         except Exception as exc:  # the monitor must not stop the replay
@@ -338,7 +340,8 @@ class _Replay:
             progress.close()
 
     def _loop(self, progress: _Progress) -> None:
-        route, push, on_clock = self.route, self.push, self.on_clock
+        route, push, on_clock, emit = self.route, self.push, self.on_clock, self.emit
+        monitor_push, keep = self.monitor.push, self.keep_inputs
         unpack_f64 = _F64.unpack_from
         now_ns, now, n_read = -1, math.nan, 0
         try:
@@ -346,7 +349,8 @@ class _Replay:
                 if t_ns != now_ns:
                     # the clock moves on: every message of the last log time has been pushed
                     if n_read:
-                        on_clock(now_ns, now)
+                        if now >= self.clock_from:
+                            on_clock(now_ns, now)
                     elif self.outputs is not None:
                         self.outputs.start(t_ns, ns_to_seconds(t_ns), self.monitor.required_inputs)
                     now_ns, now = t_ns, ns_to_seconds(t_ns)
@@ -362,8 +366,17 @@ class _Replay:
                     # makes (receive time, data), without building a message object; a test
                     # holds the two equal.
                     value = unpack_f64(data, 4)[0]
-                    for inp in targets:
-                        push(inp, Sample(now, inp.signal, value), now_ns, now)
+                    for inp in targets:  # push() inlined: the hot path
+                        if keep:
+                            inp.t.append(now)
+                            inp.v.append(value)
+                        try:
+                            ticks = monitor_push(Sample(now, inp.signal, value))
+                        except Exception as exc:  # counted and reported
+                            self.failed("Monitor.push", exc)
+                            continue
+                        if ticks:
+                            emit(ticks, now_ns, now)
                 else:
                     for inp, sample in _convert(topic, data, targets, decoder, now):
                         if math.isfinite(sample.t):
@@ -378,8 +391,14 @@ class _Replay:
 
     def _offset(self, offset: float) -> None:
         self.offsets.append(offset)
-        if offset > self.offset_bound:  # noqa: PLR1730 - hot path
+        if offset > self.offset_bound:
             self.offset_bound = offset
+            self._clock_from()
+
+    def _clock_from(self) -> None:
+        """The clock (log time + median offset) cannot reach the timer before log time
+        ``timer_due - offset_bound``: the loop skips on_clock until then."""
+        self.clock_from = self.timer_due - (self.offset_bound if self.offsets else 0.0)
 
     def summarize(self, summary: Summary) -> None:
         """The counts, the inputs' acceptance and the damage into ``summary``."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from array import array
 from dataclasses import asdict, dataclass, field
+from operator import attrgetter
 from typing import Any
 
 from pitchstab_ros.monitor import Assessment, Level
@@ -56,6 +57,9 @@ class Trace:
 
     def __init__(self) -> None:
         self.cols: dict[str, array[float]] = {k: array("d") for k in TRACE_FIELDS}
+        fields = [k for k in TRACE_FIELDS if k not in ("now", "level")]  # Assessment's own
+        self._columns = [self.cols[k] for k in fields]
+        self._values = attrgetter(*fields)
         self.regimes: list[str] = []
         self.events: list[Event] = []
         self._last: tuple[Level, str] | None = None
@@ -66,13 +70,10 @@ class Trace:
     def add(self, a: Assessment, now: float) -> None:
         """Record ``a``, computed when the bag clock read ``now`` s."""
         cols = self.cols
-        for k in TRACE_FIELDS:
-            if k == "now":
-                cols[k].append(now)
-            elif k == "level":
-                cols[k].append(float(int(a.level)))
-            else:
-                cols[k].append(float(getattr(a, k)))
+        cols["now"].append(now)
+        cols["level"].append(float(int(a.level)))
+        for col, x in zip(self._columns, self._values(a), strict=True):
+            col.append(float(x))
         self.regimes.append(a.regime.value)
         key = (a.level, a.reason)
         if key != self._last:
