@@ -26,6 +26,7 @@ __all__ = [
     "duration_arrays",
     "duration_fields",
     "stamp_fields",
+    "string_bytes",
     "time_fields",
 ]
 
@@ -151,11 +152,8 @@ def string_bytes(s: str, field: str = "string") -> bytes:
 
 
 class CdrWriter:
-    """Append CDR primitives to a buffer that starts with the encapsulation header.
-
-    For the messages of variable layout (diagnostic statuses with their strings); the
-    fixed-layout parts of the hot messages are precomputed with it once.
-    """
+    """Append CDR primitives to a buffer that starts with the encapsulation header: the
+    fixed parts of the arrays and the envelope are laid out with it once."""
 
     __slots__ = ("buf",)
 
@@ -167,9 +165,6 @@ class CdrWriter:
         pad = -(len(self.buf) - 4) % n
         if pad:
             self.buf += bytes(pad)
-
-    def u8(self, v: int) -> None:
-        self.buf.append(v)
 
     def u32(self, v: int) -> None:
         self.align(4)
@@ -186,16 +181,6 @@ class CdrWriter:
         self.buf += b
         self.buf.append(0)
 
-    def float64s(self, data: bytes, n: int) -> None:
-        """A sequence<float64> of ``n`` values already packed little-endian in ``data``."""
-        self.u32(n)
-        if n:
-            self.align(8)
-            self.buf += data
-
     def offset(self) -> int:
         """Bytes written after the encapsulation header."""
         return len(self.buf) - 4
-
-    def getvalue(self) -> bytes:
-        return bytes(self.buf)

@@ -158,9 +158,10 @@ def replay_bag(bag: str | Path, options: ReplayOptions) -> Summary:
     Raises
     ------
     ReplayError
-        Unreadable bag, missing required inputs, bad parameters, output in the way. A
-        KeyboardInterrupt ends the replay early: the output bag is finished with what was done
-        and the summary says ``interrupted``.
+        Unreadable bag, missing required inputs, bad parameters, output in the way, or an
+        output value that its message field cannot hold (the output bag then keeps what was
+        written before it). A KeyboardInterrupt ends the replay early: the output bag is
+        finished with what was done and the summary says ``interrupted``.
     """
     started = time.perf_counter()
     bag_path = Path(bag)
@@ -170,10 +171,49 @@ def replay_bag(bag: str | Path, options: ReplayOptions) -> Summary:
         raise ReplayError(str(exc)) from None
     params_files, vehicle_note = _with_vehicle(options.params_files, source)
     cfg, values = load_config(params_files)
+    bindings, why_not = _bindings(source, cfg, values, options)
 
+    summary = Summary(bag=str(source.path))
+    summary.notes.append(vehicle_note)
+    summary.undecodable = dict(source.undecodable_topics)
+    for name in cfg.used_inputs:
+        if name not in bindings:
+            summary.notes.append(f"optional input {name} not in the bag ({why_not.get(name, '')})")
+
+    inputs = {n: _Input(b, Signal(n)) for n, b in bindings.items()}
+    by_topic: dict[str, list[_Input]] = {}
+    for inp in inputs.values():
+        by_topic.setdefault(inp.binding.topic, []).append(inp)
+    has_clock = any(
+        t.name == CLOCK_TOPIC
+        and t.msgtype == CLOCK_TYPE
+        and t.name not in source.undecodable_topics
+        for t in source.topics
+    )
+    read_topics = list(by_topic) + ([CLOCK_TOPIC] if has_clock and options.write_inputs else [])
+    writer = _open_writer(bag_path, source, options)
+    try:
+        replay = _Replay(source, cfg, options, inputs, by_topic, read_topics, writer)
+        return _run(replay, options, summary, started)
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+
+
+def _bindings(
+    source: BagSource, cfg: MonitorConfig, values: dict[str, Any], options: ReplayOptions
+) -> tuple[dict[str, InputBinding], dict[str, str]]:
+    """The bag topic of each input the configuration uses, and why the others have none.
+
+    Raises
+    ------
+    ReplayError
+        A required input has no topic with messages (names the inputs, the bag's topics and
+        the ``--remap`` to use).
+    """
     fixed = {n: values[f"inputs.{n}.type"] for n in INPUT_NAMES if f"inputs.{n}.type" in values}
-    wanted = cfg.used_inputs
-    bindings, why_not = bind_inputs(source, wanted, dict(options.remaps), fixed)
+    bindings, why_not = bind_inputs(source, cfg.used_inputs, dict(options.remaps), fixed)
     for name, b in list(bindings.items()):
         if b.message_count == 0:
             why_not[name] = f"topic {b.topic} has no messages"
@@ -189,51 +229,34 @@ def replay_bag(bag: str | Path, options: ReplayOptions) -> Summary:
             f"map them with --remap INPUT:=TOPIC"
         )
         raise ReplayError(msg)
+    return bindings, why_not
 
-    summary = Summary(bag=str(source.path))
-    summary.notes.append(vehicle_note)
-    summary.undecodable = dict(source.undecodable_topics)
-    for name in wanted:
-        if name not in bindings:
-            summary.notes.append(f"optional input {name} not in the bag ({why_not.get(name, '')})")
 
-    inputs = {n: _Input(b, Signal(n)) for n, b in bindings.items()}
-    by_topic: dict[str, list[_Input]] = {}
-    for inp in inputs.values():
-        by_topic.setdefault(inp.binding.topic, []).append(inp)
-    has_clock = any(
-        t.name == CLOCK_TOPIC
-        and t.msgtype == CLOCK_TYPE
-        and t.name not in source.undecodable_topics
-        for t in source.topics
-    )
-    read_topics = list(by_topic) + ([CLOCK_TOPIC] if has_clock and options.write_inputs else [])
+def _open_writer(bag_path: Path, source: BagSource, options: ReplayOptions) -> BagWriter | None:
+    """The output bag's writer (None without an output bag).
 
-    out_path: Path | None = None
-    writer: BagWriter | None = None
-    if options.write_output:
-        out_path = Path(options.output) if options.output else default_output(bag_path)
-        if out_path.resolve() == source.path.resolve():
-            raise ReplayError(f"{out_path}: the output bag would replace the input bag")
-        try:
-            writer = BagWriter(
-                out_path,
-                overwrite=options.overwrite,
-                custom_data={
-                    "pitchstab_ros.source_bag": str(source.path),
-                    "pitchstab_ros.params": ",".join(options.params_files),
-                    "pitchstab_ros.generator": "pitchstab_replay",
-                },
-            )
-        except BagError as exc:
-            raise ReplayError(str(exc)) from None
+    Raises
+    ------
+    ReplayError
+        The output would replace the input, or is in the way (BagWriter's reason).
+    """
+    if not options.write_output:
+        return None
+    out_path = Path(options.output) if options.output else default_output(bag_path)
+    if out_path.resolve() == source.path.resolve():
+        raise ReplayError(f"{out_path}: the output bag would replace the input bag")
     try:
-        replay = _Replay(source, cfg, options, inputs, by_topic, read_topics, writer)
-        return _run(replay, options, summary, started)
-    except BaseException:
-        if writer is not None:
-            writer.abort()
-        raise
+        return BagWriter(
+            out_path,
+            overwrite=options.overwrite,
+            custom_data={
+                "pitchstab_ros.source_bag": str(source.path),
+                "pitchstab_ros.params": ",".join(options.params_files),
+                "pitchstab_ros.generator": "pitchstab_replay",
+            },
+        )
+    except BagError as exc:
+        raise ReplayError(str(exc)) from None
 
 
 class _Replay:
