@@ -12,19 +12,19 @@ Prints figures; never collected by pytest. Each part runs real processes:
    rates at each offered rate (target >= 0.8); the machine's noise is seen in the spread.
 2. Warning latency. The node runs the 4 stamped inputs of a pressure/temperature configuration
    (TwistStamped velocity, PointStamped altitude, FluidPressure, Temperature; thrust not used) at
-   4 x 100 Hz and 4 x 1 kHz, paced on absolute deadlines, in a flight whose speed alternates hold, decelerate,
-   hold, accelerate every 0.1 s, so the level changes (OK <-> ERROR "envelope growing") about 10
-   times a second (50 Hz ticks, 0.05 s filter, no debounce). A receiver process records the
-   arrival of every ~/warning and of the ~/envelope that follows it (its header.stamp is the tick
-   time t_k). Tick k is completed by the round of the first stamp >= t_k, whose last message
-   (velocity) the publisher timestamped just before publishing it; latency = warning arrival -
-   that send time, on CLOCK_MONOTONIC (system wide). Reported: p50/p99/max over the level
-   changes (target p99 <= 2 ms), and over every warning published. Baseline in the same run: a
-   bare rclpy relay on the same path (same inputs, QoS and executor; publishes a warning-sized
-   status and a header-only envelope on every tick, no monitor), which is the floor of the
-   machine for two DDS hops. The node's own processing times (callback entry -> warning
-   published; whole tick callback: the monitor's tick and every output published, target median
-   <= 0.3 ms) come from its diagnostics status.
+   4 x 100 Hz and 4 x 1 kHz, paced on absolute deadlines, in a flight whose speed alternates
+   hold, decelerate, hold, accelerate every 0.1 s, so the level changes (OK <-> ERROR "envelope
+   growing") about 10 times a second (50 Hz ticks, 0.05 s filter, no debounce). A receiver
+   process records the arrival of every ~/warning and of the ~/envelope that follows it (its
+   header.stamp is the tick time t_k). Tick k is completed by the round of the first stamp >=
+   t_k, whose last message (velocity) the publisher timestamped just before publishing it;
+   latency = warning arrival - that send time, on CLOCK_MONOTONIC (system wide). Reported:
+   p50/p99/max over the level changes (target p99 <= 2 ms), and over every warning published.
+   Baseline in the same run: a bare rclpy relay on the same path (same inputs, QoS and executor;
+   publishes a warning-sized status and a header-only envelope on every tick, no monitor), which
+   is the floor of the machine for two DDS hops. The node's own processing times (callback entry
+   -> warning published; whole tick callback: the monitor's tick and every output published,
+   target median <= 0.3 ms) come from its diagnostics status.
 
 Run:  .venv/bin/python bench/bench_node.py [--quick] [--only throughput|latency] [--runs N]
       (full: about 5 minutes; --quick: about 1.5 minutes)

@@ -159,6 +159,7 @@ def replayed_raw(replayed_bag) -> dict[str, list[bytes]]:
 @pytest.fixture(scope="module")
 def live_run(flight, tmp_path_factory) -> tuple[list[list[float]], list, dict[str, list[bytes]]]:
     from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
 
@@ -191,6 +192,19 @@ def live_run(flight, tmp_path_factory) -> tuple[list[list[float]], list, dict[st
         n.create_subscription(
             DiagnosticStatus, "/pitchstab_monitor/warning", warnings.append, RELIABLE_DEEP
         )
+        # The node's latched start-up status reaches a transient-local reader only once the
+        # node has matched the probe's readers: wait for it, or the first ticks may be lost.
+        latched: list = []
+        n.create_subscription(
+            DiagnosticStatus,
+            "/pitchstab_monitor/warning",
+            latched.append,
+            QoSProfile(
+                depth=1,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            ),
+        )
         raw: dict[str, list[bytes]] = {k: [] for k in OUT}
         for key, topic in OUT.items():  # the same topics received raw: the bytes published
             n.create_subscription(
@@ -202,6 +216,7 @@ def live_run(flight, tmp_path_factory) -> tuple[list[list[float]], list, dict[st
                 and clock.get_subscription_count() > 0
                 and all(p.get_subscription_count() > 0 for p in pubs.values())
                 and all(n.count_publishers(t) > 0 for t in OUT.values())
+                and len(latched) > 0
             ),
             timeout=30.0,
         )
