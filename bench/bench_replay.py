@@ -1,7 +1,7 @@
 """Replay throughput against rosbags reading the same bag, over input rates and sizes.
 
     python bench/bench_replay.py [--full] [--rates 20,100,200] [--forecast 10,50] [--repeat 2]
-                                 [--profile RATE] [--keep DIR]
+                                 [--cpu] [--breakdown] [--profile RATE] [--keep DIR]
 
 Generates re-entry flights (the reentry_probe vehicle, 120 km, 6500 m/s, 20 deg down; the
 Allen-Eggers velocity law, seeded sensor noise) shaped like recorded telemetry: four
@@ -18,7 +18,10 @@ messages (and 10^6 with ``--full``). Then, in this one run, for each bag:
 Printed per row: the input shape, µs per message of each, and the ratio replay / baseline
 throughput (target >= 1.0 at the default 10 Hz forecast); then how flat the replay's cost per
 message is from 10^5 to 10^6 (``--full``; target within 10 %). The machine may be shared:
-every figure is the best of ``--repeat`` runs, and the ratio is what to compare.
+every figure is the best of ``--repeat`` runs, and the ratio is what to compare (``--cpu``
+times both by this process's CPU time, which another process's load disturbs less; the output
+bag's fsync is then not counted). ``--breakdown`` adds the replay without an output bag: the
+floor that reading the bag and the monitor set.
 ``--profile RATE`` prints a cProfile of one 10^5-message replay at that input rate.
 """
 
@@ -96,12 +99,16 @@ def write_bag(path: Path, messages: int, rate_hz: float) -> int:
     return n
 
 
+CLOCK = {"clock": time.perf_counter}
+
+
 def best(fn, repeat: int) -> float:
+    clock = CLOCK["clock"]
     times = []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(clock() - t)
     return min(times)
 
 
@@ -125,10 +132,15 @@ def params_file(work: Path, forecast_hz: float) -> Path:
     return p
 
 
-def replay(path: Path, out: Path, params: Path) -> int:
+def replay(path: Path, out: Path, params: Path, output: bool = True) -> int:
     s = replay_bag(
         path,
-        ReplayOptions(params_files=(str(VEHICLE), str(params)), output=str(out), overwrite=True),
+        ReplayOptions(
+            params_files=(str(VEHICLE), str(params)),
+            output=str(out),
+            overwrite=True,
+            write_output=output,
+        ),
     )
     assert s.ticks > 0 and not s.damage, (s.ticks, s.damage)
     return s.ticks
@@ -154,7 +166,17 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--profile", type=float, metavar="RATE", help="cProfile one replay instead")
     ap.add_argument("--keep", type=Path, help="keep the generated bags in this directory")
+    ap.add_argument(
+        "--cpu", action="store_true", help="time by this process's CPU time (a shared machine)"
+    )
+    ap.add_argument(
+        "--breakdown",
+        action="store_true",
+        help="also the replay without an output bag (reading and the monitor only)",
+    )
     args = ap.parse_args()
+    if args.cpu:
+        CLOCK["clock"] = time.process_time
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="bench_replay_"))
     work.mkdir(parents=True, exist_ok=True)
@@ -175,8 +197,13 @@ def main() -> int:
                     f: best(lambda b=bag, p=params[f]: replay(b, work / "out", p), args.repeat)
                     for f in forecasts
                 }
+                if args.breakdown:
+                    f0 = forecasts[0]
+                    reps[-f0] = best(
+                        lambda b=bag, p=params[f0]: replay(b, work / "out", p, False), args.repeat
+                    )
                 rows.append((rate, n, base, reps))
-                _print_row(rows[-1], forecasts, header=len(rows) == 1, repeat=args.repeat)
+                _print_row(rows[-1], forecasts, header=len(rows) == 1, args=args)
     finally:
         if args.keep is None:
             shutil.rmtree(work, ignore_errors=True)
@@ -185,17 +212,20 @@ def main() -> int:
     return 0
 
 
-def _print_row(row, forecasts: list[float], header: bool, repeat: int) -> None:
+def _print_row(row, forecasts: list[float], header: bool, args) -> None:
     rate, n, base, reps = row
     if header:
+        clock = "CPU time of this process" if args.cpu else "wall time"
         print(
             f"pitchstab_replay vs rosbags read+deserialize of the same bag: {len(INPUTS)} "
-            f"Float64 inputs + /truth/alpha, each at RATE Hz; best of {repeat}"
+            f"Float64 inputs + /truth/alpha, each at RATE Hz; best of {args.repeat}, {clock}"
         )
         cols = " | ".join(f"replay @ {f:g} Hz forecast  ratio" for f in forecasts)
-        print(f"{'RATE':>6} {'messages':>9} | {'rosbags':>12} | {cols}")
+        extra = f" | no output bag @ {forecasts[0]:g} Hz  ratio" if args.breakdown else ""
+        print(f"{'RATE':>6} {'messages':>9} | {'rosbags':>12} | {cols}{extra}")
     us = 1e6 / n
-    cells = " | ".join(f"{reps[f] * us:8.2f} us/msg   {base / reps[f]:5.2f}" for f in forecasts)
+    keys = forecasts + ([-forecasts[0]] if args.breakdown else [])
+    cells = " | ".join(f"{reps[f] * us:8.2f} us/msg   {base / reps[f]:5.2f}" for f in keys)
     print(f"{rate:>4g}Hz {n:>9} | {base * us:6.2f} us/msg | {cells}", flush=True)
 
 
