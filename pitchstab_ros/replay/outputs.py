@@ -2,7 +2,7 @@
 
 Every message is the CDR of :mod:`pitchstab_ros.encode` (the bytes the live node publishes)
 written straight into the bag: the warning when :class:`WarningGate` says so (on a change, and
-at least once a second), then the coefficients, the forecast and the envelope at every tick;
+at least once a second), then the coefficients, the forecast and the envelope of every tick;
 the latched warning again and ``/diagnostics`` at the node's 1 Hz timer. A value that does not
 fit its field (a time outside builtin_interfaces Time) raises :class:`OutputFieldError` naming
 the topic and the field.
@@ -101,12 +101,14 @@ class NodeOutputs:
             raise self._failed("warning", exc, t_ns) from None
 
     def assessments(self, assessments: Sequence[Assessment], t_ns: int, t_s: float) -> None:
-        """Every output of each tick, as the node publishes them: the warning first."""
+        """Every output of the ticks, as the node publishes them: the warnings first (of every
+        tick), then each tick's coefficients, forecast and envelope."""
         enc = self._enc
         for a in assessments:
             if self._gate.should_publish(a):
                 fields = warning_status(a, self.node, self.hardware_id)
                 self._write_warning(self._status(fields, t_ns), t_ns, t_s)
+        for a in assessments:
             try:
                 key = "coefficients"
                 self._coefficients(t_ns, enc.coefficients(a))

@@ -314,8 +314,8 @@ class PitchstabMonitor(Node):
 
     # ------------------------------------------------------------------ publishing
     def _publish_assessments(self, assessments: Sequence[Assessment], t0: float = math.nan) -> None:
-        """Publish each tick: the warning first (when the gate says so: the urgent one), then
-        the coefficients, the forecast and the envelope, all as the encoders' CDR."""
+        """Publish the ticks as the encoders' CDR: the warnings first (when the gate says so:
+        the urgent ones, of every tick), then each tick's coefficients, forecast and envelope."""
         name = self.get_name()
         enc = self._encoder
         for a in assessments:
@@ -323,6 +323,7 @@ class PitchstabMonitor(Node):
                 self._publish_warning_fields(warning_status(a, name, self._hardware_id))
                 if not math.isnan(t0):
                     self._to_warning.append(time.perf_counter() - t0)
+        for a in assessments:
             self._pub_coefficients.publish(enc.coefficients(a))
             self._pub_forecast.publish(enc.forecast(a))
             self._pub_envelope.publish(enc.envelope(a))
