@@ -23,7 +23,7 @@ import pytest
 import setuptools
 import yaml
 
-from pitchstab_ros.monitor.config import config_from_parameters, load_params_files
+from pitchstab_ros.monitor import config_from_parameters, load_params_files
 from pitchstab_ros.sim.node import main as sim_main
 
 ROOT = Path(__file__).resolve().parent.parent

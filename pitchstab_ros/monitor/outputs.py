@@ -107,7 +107,8 @@ def warning_status(
     ``values`` in order: regime, reason, critical_altitude_m, time_to_critical_s,
     effective_damping_ratio, envelope_ratio_at_horizon (the contract of docs/interface.md), then
     t, b, c, sonin_indicator, envelope_rate, damping_ratio, critical_altitude_paper_m,
-    critical_altitude_allen_m, alpha_amplitude, forecast_score.
+    critical_altitude_allen_m, alpha_amplitude, forecast_score, level_held ("true" while the
+    level is held by ``warnings.hold_s`` after its cause cleared, else "false").
     """
     values = (
         ("regime", a.regime.value),
@@ -126,6 +127,7 @@ def warning_status(
         ("critical_altitude_allen_m", format_value(a.critical_altitude_allen_m)),
         ("alpha_amplitude", format_value(a.alpha_amplitude)),
         ("forecast_score", format_value(a.forecast_score)),
+        ("level_held", "true" if a.level_held else "false"),
     )
     return StatusFields(a.level, f"{node_name}: stability", a.message, hardware_id, values)
 

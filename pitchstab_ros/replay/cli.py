@@ -137,51 +137,45 @@ def _options_for(
     )
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (the console script exits with it)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        remaps = parse_remaps(args.remap)
-    except ReplayError as exc:
-        print(f"pitchstab_replay: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+def _usage_error(args: argparse.Namespace, bags: list[str], options: dict) -> str | None:
+    """Why the command line cannot run (two bags writing one output), or None."""
     if args.jobs < 0:
-        print("pitchstab_replay: error: --jobs must be >= 0", file=sys.stderr)
-        return EXIT_USAGE
-    bags: list[str] = list(dict.fromkeys(args.bags))
-    many = len(bags) > 1
-    options = {b: _options_for(args, b, remaps, many) for b in bags}
+        return "--jobs must be >= 0"
     seen: dict[str, str] = {}
     for b, o in options.items():
         if o.write_output and o.output is not None:
             key = str(Path(o.output).resolve())
             if key in seen:
-                print(
-                    f"pitchstab_replay: error: {seen[key]} and {b} would both write {o.output}; "
-                    "replay them with separate -o directories",
-                    file=sys.stderr,
+                return (
+                    f"{seen[key]} and {b} would both write {o.output}; "
+                    "replay them with separate -o directories"
                 )
-                return EXIT_USAGE
             seen[key] = b
-    outcomes: list[_Outcome] = []
-    interrupted = False
-    try:
-        if not many:
-            outcomes.append(_work(bags[0], options[bags[0]]))
-        else:
-            jobs = args.jobs or os.cpu_count() or 1
-            with ProcessPoolExecutor(max_workers=min(jobs, len(bags))) as pool:
-                futures = [pool.submit(_work, b, options[b]) for b in bags]
-                for b, fut in zip(bags, futures, strict=True):
-                    try:
-                        outcomes.append(fut.result())
-                    except Exception as exc:
-                        outcomes.append(_Outcome(b, None, f"{b}: worker failed: {exc!r}"))
-    except KeyboardInterrupt:
-        interrupted = True
+    return None
 
+
+def _replay_all(
+    args: argparse.Namespace, bags: list[str], options: dict, outcomes: list[_Outcome]
+) -> None:
+    """Replay every bag (in parallel when there are several) into ``outcomes``, in order; a
+    KeyboardInterrupt passes, leaving the outcomes collected before it."""
+    if len(bags) == 1:
+        outcomes.append(_work(bags[0], options[bags[0]]))
+        return
+    jobs = args.jobs or os.cpu_count() or 1
+    with ProcessPoolExecutor(max_workers=min(jobs, len(bags))) as pool:
+        futures = [pool.submit(_work, b, options[b]) for b in bags]
+        for b, fut in zip(bags, futures, strict=True):
+            try:
+                outcomes.append(fut.result())
+            except Exception as exc:
+                outcomes.append(_Outcome(b, None, f"{b}: worker failed: {exc!r}"))
+
+
+def _report(args: argparse.Namespace, outcomes: list[_Outcome], many: bool) -> tuple[int, bool]:
+    """Print each bag's summary or error; (exit code, whether a replay was interrupted)."""
     code = EXIT_OK
+    interrupted = False
     for o in outcomes:
         if o.error is not None:
             print(f"pitchstab_replay: error: {o.error}", file=sys.stderr)
@@ -190,8 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         assert o.summary is not None
         s = o.summary
         print(one_line(s) if (many or args.quiet) else format_summary(s))
-        if s.interrupted:
-            interrupted = True
+        interrupted = interrupted or s.interrupted
         if args.fail_on and s.max_level in _GATE[args.fail_on]:
             print(
                 f"pitchstab_replay: {s.bag}: --fail-on {args.fail_on}: the flight reached "
@@ -205,7 +198,32 @@ def main(argv: Sequence[str] | None = None) -> int:
             for o in outcomes
         }
         Path(args.json).write_text(json.dumps(data, indent=2), "utf-8")
-    if interrupted:
+    return code, interrupted
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (the console script exits with it)."""
+    args = build_parser().parse_args(argv)
+    try:
+        remaps = parse_remaps(args.remap)
+    except ReplayError as exc:
+        print(f"pitchstab_replay: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    bags: list[str] = list(dict.fromkeys(args.bags))
+    many = len(bags) > 1
+    options = {b: _options_for(args, b, remaps, many) for b in bags}
+    problem = _usage_error(args, bags, options)
+    if problem is not None:
+        print(f"pitchstab_replay: error: {problem}", file=sys.stderr)
+        return EXIT_USAGE
+    outcomes: list[_Outcome] = []
+    interrupted = False
+    try:
+        _replay_all(args, bags, options, outcomes)
+    except KeyboardInterrupt:
+        interrupted = True
+    code, was_interrupted = _report(args, outcomes, many)
+    if interrupted or was_interrupted:
         print("pitchstab_replay: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     return code

@@ -98,82 +98,97 @@ def bind_inputs(
     ReplayError
         A remap naming a topic the bag does not have, or of a type the input does not accept.
     """
-    topics = {t.name: t for t in source.topics}
-    usable = {n: t for n, t in topics.items() if n not in source.undecodable_topics}
-    bindings: dict[str, InputBinding] = {}
-    why_not: dict[str, str] = {}
-    taken: set[str] = set()
+    b = _Binder(source, wanted, fixed_types)
+    for name, topic in remaps.items():
+        if name in wanted:
+            b.by_remap(name, topic)
+    for name in wanted:
+        if name not in b.bindings:
+            b.by_name(name)
+    for name in wanted:
+        if name not in b.bindings and name not in b.why_not:
+            b.by_type(name)
+    return b.bindings, b.why_not
 
-    def accepts(name: str, t: TopicInfo) -> bool:
-        if name in fixed_types:
-            return t.msgtype == fixed_types[name]
+
+class _Binder:
+    """The three passes of :func:`bind_inputs`: explicit remaps, default names, unambiguous
+    types (never Float64; a topic may feed several inputs, e.g. Odometry)."""
+
+    def __init__(
+        self, source: BagSource, wanted: Sequence[str], fixed_types: Mapping[str, str]
+    ) -> None:
+        self.source = source
+        self.wanted = wanted
+        self.fixed_types = fixed_types
+        self.topics = {t.name: t for t in source.topics}
+        self.usable = {n: t for n, t in self.topics.items() if n not in source.undecodable_topics}
+        self.bindings: dict[str, InputBinding] = {}
+        self.why_not: dict[str, str] = {}
+        self.taken: set[str] = set()
+
+    def accepts(self, name: str, t: TopicInfo) -> bool:
+        if name in self.fixed_types:
+            return t.msgtype == self.fixed_types[name]
         return t.msgtype in INPUT_TYPES[name]
 
-    for name, topic in remaps.items():
-        if name not in wanted:
-            continue
+    def allowed(self, name: str) -> list[str]:
+        return [self.fixed_types[name]] if name in self.fixed_types else list(INPUT_TYPES[name])
+
+    def bind(self, name: str, t: TopicInfo, how: str) -> None:
+        self.bindings[name] = InputBinding(name, t.name, t.msgtype, how, t.message_count)
+        self.taken.add(t.name)
+
+    def by_remap(self, name: str, topic: str) -> None:
+        source, topics = self.source, self.topics
         t = (
             topics.get(topic)
             or topics.get(topic.lstrip("/"))
             or topics.get("/" + topic.lstrip("/"))
         )
+        where = f"{source.path}: --remap {name}:={topic}"
         if t is None:
-            msg = (
-                f"{source.path}: --remap {name}:={topic}: no such topic; the bag has "
-                f"{source.describe_topics()}"
-            )
-            raise ReplayError(msg)
+            raise ReplayError(f"{where}: no such topic; the bag has {source.describe_topics()}")
         if t.name in source.undecodable_topics:
-            msg = (
-                f"{source.path}: --remap {name}:={topic}: the topic cannot be decoded "
-                f"({source.undecodable_topics[t.name]})"
+            raise ReplayError(
+                f"{where}: the topic cannot be decoded ({source.undecodable_topics[t.name]})"
             )
-            raise ReplayError(msg)
-        if not accepts(name, t):
-            allowed = [fixed_types[name]] if name in fixed_types else list(INPUT_TYPES[name])
-            msg = (
-                f"{source.path}: --remap {name}:={topic}: type {t.msgtype} is not accepted for "
-                f"input {name} (accepted: {', '.join(allowed)})"
+        if not self.accepts(name, t):
+            raise ReplayError(
+                f"{where}: type {t.msgtype} is not accepted for input {name} "
+                f"(accepted: {', '.join(self.allowed(name))})"
             )
-            raise ReplayError(msg)
-        bindings[name] = InputBinding(name, t.name, t.msgtype, "remap", t.message_count)
-        taken.add(t.name)
+        self.bind(name, t, "remap")
 
-    # default names
-    for name in wanted:
-        if name in bindings:
-            continue
-        same = [t for n, t in usable.items() if _last_segment(n) == name and n not in taken]
-        ok = [t for t in same if accepts(name, t)]
+    def by_name(self, name: str) -> None:
+        same = [
+            t for n, t in self.usable.items() if _last_segment(n) == name and n not in self.taken
+        ]
+        ok = sorted(
+            (t for t in same if self.accepts(name, t)), key=lambda t: (_depth(t.name), t.name)
+        )
         if ok:
-            ok.sort(key=lambda t: (_depth(t.name), t.name))
             if len(ok) > 1 and _depth(ok[0].name) == _depth(ok[1].name):
                 names = ", ".join(t.name for t in ok)
-                why_not[name] = f"several topics named {name!r} ({names}); use --remap"
-                continue
-            t = ok[0]
-            bindings[name] = InputBinding(name, t.name, t.msgtype, "name", t.message_count)
-            taken.add(t.name)
+                self.why_not[name] = f"several topics named {name!r} ({names}); use --remap"
+                return
+            self.bind(name, ok[0], "name")
         elif same:
             t = same[0]
-            why_not[name] = f"topic {t.name} has type {t.msgtype}, not accepted for {name}"
+            self.why_not[name] = f"topic {t.name} has type {t.msgtype}, not accepted for {name}"
 
-    # unambiguous types (never Float64; a topic may feed several inputs, e.g. Odometry)
-    for name in wanted:
-        if name in bindings or name in why_not:
-            continue
+    def by_type(self, name: str) -> None:
         cands = [
             t
-            for t in usable.values()
-            if t.msgtype != _FLOAT64 and accepts(name, t) and t.message_count != 0
+            for t in self.usable.values()
+            if t.msgtype != _FLOAT64 and self.accepts(name, t) and t.message_count != 0
         ]
         if len(cands) == 1:
             t = cands[0]
-            bindings[name] = InputBinding(name, t.name, t.msgtype, "type", t.message_count)
+            self.bindings[name] = InputBinding(name, t.name, t.msgtype, "type", t.message_count)
         elif len(cands) > 1:
             names = ", ".join(t.name for t in cands)
-            why_not[name] = f"several topics could be {name} ({names}); use --remap"
+            self.why_not[name] = f"several topics could be {name} ({names}); use --remap"
         else:
-            types = [fixed_types[name]] if name in fixed_types else list(INPUT_TYPES[name])
-            why_not[name] = f"no topic named {name!r} of type {' or '.join(types)}"
-    return bindings, why_not
+            types = " or ".join(self.allowed(name))
+            self.why_not[name] = f"no topic named {name!r} of type {types}"
