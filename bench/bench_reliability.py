@@ -1,8 +1,9 @@
-"""Reliability figures of the monitor: core soak, a 10x burst through the node, a 1 h flight.
+"""Reliability figures of the monitor: core soak, a 10x burst and a flood through the node, a 1 h
+flight.
 
 Prints figures (the README's reliability section); never collected by pytest. Run:
 
-    .venv/bin/python bench/bench_reliability.py [--quick] [--only core|burst|flight]
+    .venv/bin/python bench/bench_reliability.py [--quick] [--only core|burst|flood|flight]
 
 1. Core soak. :class:`~pitchstab_ros.monitor.Monitor` alone, 1 h of sim time of a varied flight
    (speed and altitude wander, the regime changes between general and coasting, the atmosphere
@@ -21,7 +22,13 @@ Prints figures (the README's reliability section); never collected by pytest. Ru
    sent last) to the arrival of the warning at a subscriber process (CLOCK_MONOTONIC is system
    wide), p50/p99/max over the level changes and over every warning, for the burst and for
    the nominal rate.
-3. Long flight. The node on sim time (``use_sim_time``; /clock at 10 Hz of sim time), >= 1 h of
+3. Flood. The node with all seven inputs as std_msgs/Float64 (the shipped best-effort input QoS)
+   gets malformed values (NaN, ±inf, 0, negative, 1e300, in turn) on every input as fast as a
+   publisher process can send them. Figures: the offered rate, what the node received and
+   rejected (its own counts), and the longest silence of its /diagnostics (1 Hz of the node
+   clock), at a subscriber process (arrival times) and by the header stamps (when the node did
+   the work), during the flood and the 2 s after it.
+4. Long flight. The node on sim time (``use_sim_time``; /clock at 10 Hz of sim time), >= 1 h of
    sim time of the flight of part 1 at 4 x 50 Hz, as fast as the node keeps up (this process
    publishes and stays at most 2 s of sim time ahead of the node's latest tick; reliable
    inputs with 1000-deep queues, so nothing is dropped). VmRSS of the node every 10 min of sim
@@ -33,6 +40,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import gc
+import itertools
 import json
 import math
 import os
@@ -479,6 +487,103 @@ def burst(env: dict[str, str], tmp: Path, warm: float, dur: float, cool: float) 
 
 
 # ---------------------------------------------------------------------------- part 3
+FLOOD_VALUES = (math.nan, math.inf, -math.inf, 0.0, -1.0, 1e300)
+
+
+def role_flood_publisher(args) -> None:
+    """Child: malformed std_msgs/Float64 on the seven inputs, as fast as it can, for
+    ``args.burst`` s; prints the rounds sent and the monotonic start and end (ns)."""
+    import rclpy
+    from std_msgs.msg import Float64
+
+    from pitchstab_ros.monitor import INPUT_NAMES
+    from pitchstab_ros.ros.qos import INPUT_QOS
+
+    rclpy.init()
+    node = rclpy.create_node("bench_flood_publisher")
+    pubs = [node.create_publisher(Float64, n, INPUT_QOS) for n in INPUT_NAMES]
+    deadline = time.monotonic() + 30
+    while any(p.get_subscription_count() < 1 for p in pubs):
+        if time.monotonic() > deadline:
+            raise SystemExit("flood publisher: the node did not match")
+        rclpy.spin_once(node, timeout_sec=0.05)
+    msgs = [Float64(data=v) for v in FLOOD_VALUES]
+    t0 = time.monotonic_ns()
+    end = t0 + round(args.burst * 1e9)
+    rounds = 0
+    while time.monotonic_ns() < end:
+        m = msgs[rounds % len(msgs)]
+        for p in pubs:
+            p.publish(m)
+        rounds += 1
+    print(json.dumps({"rounds": rounds, "t0": t0, "t1": time.monotonic_ns()}), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def longest_gap(times: list[float], t0: float, t1: float) -> float:
+    """The longest interval (s) between the window's edges and the times inside it."""
+    edges = [t0, *sorted(x for x in times if t0 <= x <= t1), t1]
+    return max(b - a for a, b in itertools.pairwise(edges))
+
+
+def flood(env: dict[str, str], tmp: Path, dur: float) -> None:
+    from pitchstab_ros.monitor import INPUT_NAMES
+
+    params = tmp / "flood.yaml"
+    types = "".join(
+        f"      {n}: {{type: std_msgs/msg/Float64}}\n" for n in INPUT_NAMES if n != "alpha"
+    )
+    params.write_text(
+        "/**:\n  ros__parameters:\n"
+        "    atmosphere: {source: pressure_temperature}\n"
+        "    inputs:\n" + types + "      alpha: {enabled: true, type: std_msgs/msg/Float64}\n"
+    )
+    node = spawn(_node_cmd([CONFIG / "pitchstab.yaml", VEHICLE, params]), env, tmp / "flood.log")
+    w = Watcher("/pitchstab_monitor", node.pid)
+    try:
+        if not w.spin_until(lambda: len(w.diag) >= 2, 60.0):
+            raise SystemExit(f"node did not start:\n{(tmp / 'flood.log').read_text()}")
+        log = tmp / "flood_pub.log"
+        pub = spawn(
+            [sys.executable, str(Path(__file__).resolve()), "--role", "flood_publisher",
+             "--burst", str(dur)],
+            env,
+            log,
+        )  # fmt: skip
+        w.spin_until(lambda: pub.poll() is not None, dur + 90.0)
+        w.spin(3.0)  # the 2 s after the flood, and the node's counts after it
+        rc_node = _stop(node)
+    finally:
+        _stop(node)
+        w.close()
+    shape = json.loads(log.read_text().strip().splitlines()[-1])
+    t0, t1 = shape["t0"], shape["t1"]
+    offered = shape["rounds"] * len(INPUT_NAMES) / ((t1 - t0) * 1e-9)
+    kv = next(tasks["node"] for _, _, tasks in reversed(w.diag) if "node" in tasks)
+    received = sum(int(v) for k, v in kv.items() if k.startswith("received."))
+    print(
+        f"  flood: {shape['rounds']:,} rounds x {len(INPUT_NAMES)} inputs in "
+        f"{(t1 - t0) * 1e-9:.1f} s ({offered:,.0f} msg/s offered; values "
+        f"{', '.join(map(str, FLOOD_VALUES))}), "
+        f"best effort keep last 10; node received {received:,}, callback failures "
+        f"{kv.get('callback_failures')}, exit status {rc_node}"
+    )
+    # Window: the flood and the 2 s after it; arrival in CLOCK_MONOTONIC (system wide), the
+    # stamps in the node's (wall) clock, mapped to monotonic by this process's offset.
+    a0, a1 = t0 * 1e-9, t1 * 1e-9 + 2.0
+    offset = time.time() - time.monotonic()
+    arrivals = [m * 1e-9 for m, _, _ in w.diag]
+    stamps = [s - offset for _, s, _ in w.diag]
+    n_in = sum(a0 <= x <= a1 for x in arrivals)
+    print(
+        f"  /diagnostics during the flood + 2 s ({a1 - a0:.1f} s): {n_in} arrived; longest "
+        f"silence at the subscriber {longest_gap(arrivals, a0, a1):.2f} s, by the node's stamps "
+        f"{longest_gap(stamps, a0, a1):.2f} s (period 1 s)"
+    )
+
+
+# ---------------------------------------------------------------------------- part 4
 def long_flight(env: dict[str, str], tmp: Path, hours: float, rate: float) -> None:
     flat = {
         "use_sim_time": True,
@@ -631,12 +736,16 @@ def main() -> None:
     ap.add_argument("--cool", type=float, default=5.0)
     ap.add_argument("--out", default="")
     ap.add_argument("--quick", action="store_true", help="short runs (about 1 minute)")
-    ap.add_argument("--only", choices=("core", "burst", "flight"), default=None)
+    ap.add_argument("--only", choices=("core", "burst", "flood", "flight"), default=None)
+    ap.add_argument("--flood", type=float, default=10.0, help="flood duration, s")
     ap.add_argument("--hours", type=float, default=1.0, help="sim time of parts 1 and 3")
     ap.add_argument("--rate", type=float, default=50.0, help="input rate of part 3, Hz")
     args = ap.parse_args()
     if args.role == "burst_publisher":
         role_burst_publisher(args)
+        return
+    if args.role == "flood_publisher":
+        role_flood_publisher(args)
         return
     hours = 0.2 if args.quick else args.hours
     env = bench_env(151, "pitchstab_bench_rel_log_")
@@ -657,6 +766,10 @@ def main() -> None:
             f"{args.cool:g} s at 4 x 100 Hz; best-effort inputs =="
         )
         burst(env, tmp, args.warm, d, args.cool)
+    if args.only in (None, "flood"):
+        d = 5.0 if args.quick else args.flood
+        print(f"\n== flood: the node, malformed Float64 on all seven inputs for {d:g} s ==")
+        flood(env, tmp, d)
     if args.only in (None, "flight"):
         print(
             f"\n== long flight: the node on sim time, {hours:g} h of sim time, 4 stamped inputs "

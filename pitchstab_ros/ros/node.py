@@ -171,6 +171,7 @@ class PitchstabMonitor(Node):
         # overflow (ros2/rclcpp#2457), and a steady timer keeps /diagnostics, STALE and the
         # warning repeat alive. 50 Hz polling keeps 1 Hz of sim time up to 50x real time.
         self._timer_last = -math.inf
+        self._poll_due = 0.0  # perf_counter time of the next poll
         self._timer = self.create_timer(
             _POLL_PERIOD_S, self._on_poll, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
@@ -244,8 +245,8 @@ class PitchstabMonitor(Node):
         perf = time.perf_counter
 
         def on_message(msg: Any) -> None:
+            t0 = perf()
             try:
-                t0 = perf()
                 received[input_name] += 1
                 t = math.nan if stamped else clock.now().nanoseconds * 1e-9
                 out = self._monitor.push(sample_from_message(input_name, msgtype, msg, t))
@@ -254,10 +255,17 @@ class PitchstabMonitor(Node):
                     self._tick_callback.append(perf() - t0)
             except Exception as exc:  # never into the executor: log and count
                 self._failed(f"{input_name} input", exc)
+            if t0 >= self._poll_due:  # a burst of inputs never holds the poll back
+                self._on_poll()
 
         return on_message
 
     def _on_poll(self) -> None:
+        """The 50 Hz poll: from the steady timer, or from an input callback when the timer's
+        event is due but queued behind a burst of input events (the EventsExecutor serves its
+        events in order), so the periodic work is never more than one poll period and one
+        callback late however long the burst."""
+        self._poll_due = time.perf_counter() + _POLL_PERIOD_S
         now = self._now()
         if now <= 0.0:  # sim time before the first /clock
             return

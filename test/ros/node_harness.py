@@ -10,12 +10,14 @@ timeout (matched endpoints, received messages, futures), never a fixed sleep.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -23,7 +25,7 @@ from typing import Any
 
 import rclpy
 import yaml
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -154,9 +156,33 @@ class Probe:
         self.node = Node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._thread: threading.Thread | None = None
+
+    def spin_in_background(self) -> None:
+        """Spin in a thread of its own from now on, as a ground tool does: what this probe
+        receives, and when, does not depend on what the test thread is busy with (publishing a
+        flood, say). Its callbacks then run in that thread; the test thread only reads what they
+        appended (and must not spin this probe)."""
+        self._thread = threading.Thread(target=self._spin, name=f"{self.node.get_name()} spin")
+        self._thread.start()
+
+    def _spin(self) -> None:
+        with contextlib.suppress(ExternalShutdownException):
+            self.executor.spin()
+
+    def wait_until(self, pred: Callable[[], bool], timeout: float) -> bool:
+        """Wait (without spinning) until ``pred()`` is true, for a probe spun in the background."""
+        deadline = time.monotonic() + timeout
+        while not pred():
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.02)
+        return True
 
     def close(self) -> None:
         self.executor.shutdown()
+        if self._thread is not None:
+            self._thread.join(10.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 

@@ -258,6 +258,10 @@ class Rig:
     def __init__(self, tmp) -> None:
         self.tmp = tmp
         self.probe = Probe("pitchstab_robustness_probe")
+        # The ground view (/diagnostics, ~/warning) spins in a thread of its own: the probe's
+        # thread is busy publishing the flood and would see the node's outputs only between
+        # its chunks, measuring itself rather than the node.
+        self.ground = Probe("pitchstab_robustness_ground")
         self.intruder = Probe("pitchstab_wrong_types")  # its own participant
         self.wrong_pubs: dict[str, Any] = {}
         self.targets: dict[str, Target] = {}
@@ -288,19 +292,19 @@ class Rig:
             for n, msgtype in spec["types"].items():
                 t.pubs[n] = node.create_publisher(CLASSES[msgtype], proc.topic(n), qos)
                 t.sent[n] = 0
-            node.create_subscription(
+            self.ground.node.create_subscription(
                 DiagnosticStatus,
                 proc.topic("~/warning"),
                 lambda m, t=t: t.warnings.append((time.monotonic(), m)),
                 LATCHED,
             )
-            node.create_subscription(
+            self.ground.node.create_subscription(
                 Float64MultiArray,
                 proc.topic("~/coefficients"),
                 lambda m, t=t: t.coefficients.append((time.monotonic(), list(m.data))),
                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
             )
-            node.create_subscription(
+            self.ground.node.create_subscription(
                 JointTrajectory,
                 proc.topic("~/envelope"),
                 lambda m, t=t: t.envelope_stamps.append(
@@ -309,9 +313,10 @@ class Rig:
                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
             )
             self.targets[key] = t
-        self.probe.node.create_subscription(
+        self.ground.node.create_subscription(
             DiagnosticArray, "/diagnostics", self._on_diagnostics, DIAGNOSTICS_QOS
         )
+        self.ground.spin_in_background()
         self._wait_discovery()
 
     def _on_diagnostics(self, arr: DiagnosticArray) -> None:
@@ -432,6 +437,7 @@ class Rig:
         for t in self.targets.values():
             t.proc.stop()
         self.intruder.close()
+        self.ground.close()
         self.probe.close()
 
 
@@ -444,7 +450,13 @@ def rig(tmp_path_factory):
         r.unset_stamps()
         r.settle()
         r.settled = time.monotonic()
-        r.probe.spin_until(lambda: False, 3.0)  # the diagnostics after the last message
+        # The diagnostics after the last message: until each node was heard past the checked
+        # windows (the flood + 2 s, settled + 3 s), an event, not a guess at how long it takes.
+        end = max(r.window[1] + 2.0, r.settled + 3.0)
+        r.probe.spin_until(
+            lambda: all(t.diagnostics and t.diagnostics[-1][0] > end for t in r.targets.values()),
+            60.0,
+        )
         yield r
     finally:
         r.close()
@@ -651,8 +663,8 @@ def test_publishers_of_another_type_are_reported(rig):
         s = t.latest("input types")
         return len(t.diagnostics) > n + 1 and s is not None and s.level == DiagnosticStatus.OK
 
-    assert rig.probe.spin_until(cleared, 15.0), key_values(t.latest("input types"))
-    assert " is gone" in t.proc.log()
+    assert rig.probe.spin_until(cleared, 30.0), key_values(t.latest("input types"))
+    assert rig.probe.spin_until(lambda: " is gone" in t.proc.log(), 30.0), t.proc.log()[-3000:]
 
 
 # ---------------------------------------------------------------------------------- parameters
@@ -730,7 +742,7 @@ def test_bad_parameters_at_run_time_are_refused_and_the_old_values_kept(rig, key
     assert t.proc.alive()
     # The node's own count of refused sets (rclpy refuses wrong types before the callback).
     rig.probe.spin_until(
-        lambda: int(t.node_values().get("parameter_sets_rejected", "0")) > rejected0, 5.0
+        lambda: int(t.node_values().get("parameter_sets_rejected", "0")) > rejected0, 30.0
     )
     assert int(t.node_values()["parameter_sets_rejected"]) > rejected0
 
@@ -785,8 +797,15 @@ def test_a_valid_flight_after_the_flood_gives_the_core_coefficients(rig):
     fa, fb = rig.targets["fa"], rig.targets["fb"]
     na, nb, ne = len(fa.coefficients), len(fb.coefficients), len(fa.envelope_stamps)
     t_start = _publish_flight(rig, FLIGHT_S)
-    rig.probe.spin_until(lambda: False, 1.0)
     i_b, i_c, i_mu = (COEFFICIENT_LABELS.index(x) for x in ("b", "c", "mu"))
+    need = 0.6 * FLIGHT_S * 10.0  # assessed ticks of each node (10 Hz forecast)
+
+    def flown() -> bool:  # fa's last tick came; fb assessed enough (waits only catch a hang)
+        last = max((t_k for t_k, _ in fa.envelope_stamps[ne:]), default=-math.inf)
+        fb_ok = sum(math.isfinite(v[i_b]) for _, v in fb.coefficients[nb:]) >= need
+        return last >= t_start + FLIGHT_S - 0.3 and fb_ok
+
+    rig.probe.spin_until(flown, 30.0)
 
     # fb: constant state, every tick after the warm-up equals the core's b, c, mu.
     exp = rig.cruise.expected(0.0)
