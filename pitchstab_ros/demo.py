@@ -36,6 +36,7 @@ import yaml
 from pitchstab_ros import paths
 from pitchstab_ros.monitor.truth import classify_truth, envelope_peaks
 from pitchstab_ros.monitor.types import Level
+from pitchstab_ros.text import first_line
 
 DEFAULT_SCENARIO = "reentry_probe"
 DEFAULT_OUT = "demo_out"
@@ -65,6 +66,8 @@ class DemoScenario:
     duration: float
     vehicle: str
     vehicle_params: Path
+    #: The file that states the vehicle: the vehicle file, or the scenario for an inline one.
+    vehicle_source: Path | None = None
 
 
 def load_demo_scenario(name: str, workdir: Path) -> DemoScenario:
@@ -89,12 +92,14 @@ def load_demo_scenario(name: str, workdir: Path) -> DemoScenario:
         except FileNotFoundError as exc:
             raise DemoError(f"{path}: {exc}", code=2) from None
         vname = vehicle
+        vsource = vparams
     elif isinstance(vehicle, dict):
         # Inline vehicle: give the monitor the same values as a params file (doubles as 7.0).
         values = {k: (float(v) if isinstance(v, int | float) else v) for k, v in vehicle.items()}
         vname = str(values.get("name", path.stem))
         vparams = workdir / f"{path.stem}_vehicle.yaml"
         vparams.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"vehicle": values}}}))
+        vsource = path
     else:
         raise DemoError(f"{path}: vehicle must be a vehicle file name or a mapping", code=2)
     return DemoScenario(
@@ -104,7 +109,36 @@ def load_demo_scenario(name: str, workdir: Path) -> DemoScenario:
         duration=float(duration),
         vehicle=vname,
         vehicle_params=vparams,
+        vehicle_source=vsource,
     )
+
+
+def check_configuration(sc: DemoScenario) -> None:
+    """Check the whole configuration once, before either child starts: the scenario as the
+    simulator reads it, then the monitor's parameters (``config/pitchstab.yaml`` and the
+    vehicle) as the node validates them. So a bad value is reported once, naming its file and
+    key, whichever child would have refused it first.
+
+    Raises
+    ------
+    DemoError
+        (code 2) naming the file and the key.
+    """
+    from pitchstab_ros.monitor import ConfigError, config_from_parameters, load_params_files
+    from pitchstab_ros.sim.scenario import ScenarioError, load_scenario
+
+    try:
+        load_scenario(sc.path)
+    except ScenarioError as exc:
+        raise DemoError(f"bad scenario: {first_line(exc)}", code=2) from None
+    defaults = paths.config_file("pitchstab.yaml")
+    try:
+        config_from_parameters(load_params_files([defaults, sc.vehicle_params], MONITOR_NODE))
+    except ConfigError as exc:
+        where = sc.vehicle_source or sc.vehicle_params
+        raise DemoError(
+            f"bad monitor parameters: {where} (over {defaults}): {first_line(exc)}", code=2
+        ) from None
 
 
 def default_rate_factor(duration: float) -> float:
@@ -841,6 +875,7 @@ def _run(
     live_cls: Any,
 ) -> int:
     sc = load_demo_scenario(args.scenario, workdir)
+    check_configuration(sc)
     rate = args.rate_factor if args.rate_factor is not None else default_rate_factor(sc.duration)
     if not (math.isfinite(rate) and rate > 0):
         raise DemoError(f"--rate-factor must be > 0, got {rate}", code=2)

@@ -332,8 +332,41 @@ def test_demo_fails_with_a_one_line_reason_when_the_monitor_cannot_start(tmp_pat
         env=os.environ.copy(),
         check=False,
     )
-    assert proc.returncode == 1, proc.stdout + proc.stderr
+    # The configuration is checked once, before either child starts: one line naming the file
+    # and the key, whichever child would have refused it first (no race between them).
+    assert proc.returncode == 2, proc.stdout + proc.stderr
     first = proc.stderr.splitlines()[0]
-    assert first.startswith("pitchstab_demo: the monitor node failed to start"), proc.stderr
-    assert "vehicle.mass" in first
+    assert first.startswith("pitchstab_demo: bad scenario: "), proc.stderr
+    assert str(bad) in first and "vehicle.mass" in first, first
+    assert not (tmp_path / "out" / "logs").exists(), "a child was started"
     assert not (tmp_path / "out" / "bad_probe.png").exists()
+
+
+def test_demo_names_the_monitor_parameter_it_refuses_before_starting_a_child(tmp_path):
+    """A vehicle key the monitor's validation refuses is reported from the same single check,
+    naming the scenario file that holds the inline vehicle and the key."""
+    import yaml
+
+    from pitchstab_ros import paths
+
+    scenario = yaml.safe_load(paths.scenario_file("reentry_probe").read_text())
+    vehicle = yaml.safe_load(paths.vehicle_file(scenario["vehicle"]).read_text())
+    vehicle = vehicle["/**"]["ros__parameters"]["vehicle"]
+    vehicle["unknown_key_for_the_monitor"] = 1.0
+    scenario["vehicle"] = vehicle
+    bad = tmp_path / "odd_probe.yaml"
+    bad.write_text(yaml.safe_dump(scenario))
+    proc = subprocess.run(
+        [*_demo_cmd(), str(bad), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=90,
+        cwd=tmp_path,
+        env=os.environ.copy(),
+        check=False,
+    )
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    first = proc.stderr.splitlines()[0]
+    assert first.startswith("pitchstab_demo: bad"), proc.stderr
+    assert str(bad) in first and "unknown_key_for_the_monitor" in first, first
+    assert not (tmp_path / "out" / "logs").exists(), "a child was started"
