@@ -58,11 +58,12 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "pitchstab_demo = pitchstab_ros.demo:main",
-            "pitchstab_monitor = pitchstab_ros.ros.node:main",
-            "pitchstab_watch = pitchstab_ros.ros.watch:main",
-            "pitchstab_sim = pitchstab_ros.sim.node:main",
-            "pitchstab_replay = pitchstab_ros.replay.cli:main",
+            # Through pitchstab_ros._entry: a Ctrl-C during the imports exits 130 with one line.
+            "pitchstab_demo = pitchstab_ros._entry:demo",
+            "pitchstab_monitor = pitchstab_ros._entry:monitor",
+            "pitchstab_watch = pitchstab_ros._entry:watch",
+            "pitchstab_sim = pitchstab_ros._entry:sim",
+            "pitchstab_replay = pitchstab_ros._entry:replay",
         ],
     },
 )

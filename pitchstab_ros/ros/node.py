@@ -29,6 +29,7 @@ config/vehicles/reentry_probe.yaml [-p use_sim_time:=true]``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import time
@@ -39,7 +40,7 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
@@ -68,6 +69,7 @@ from pitchstab_ros.monitor import (
     sample_from_message,
     warning_status,
 )
+from pitchstab_ros.text import first_line
 
 from .convert import (
     EnvelopeMessages,
@@ -269,17 +271,22 @@ class PitchstabMonitor(Node):
         now = self._now()
         if now <= 0.0:  # sim time before the first /clock
             return
+        # Every poll: the ticks a silent input holds up are released (STALE) within one poll
+        # of inputs.stale_timeout_s, not at the next second.
+        try:
+            out = self._monitor.advance(now)
+            if out:
+                self._publish_assessments(out)
+        except Exception as exc:
+            self._failed("stale check", exc)
         if now - self._timer_last >= _DIAGNOSTICS_PERIOD_S or now < self._timer_last:
             self._timer_last = now
             self._on_timer()
 
     def _on_timer(self) -> None:
+        """The once-a-second work of the node clock: the warning repeat and /diagnostics."""
         try:
             now = self._now()
-            if now > 0.0:  # 0: sim time before the first /clock
-                out = self._monitor.advance(now)
-                if out:
-                    self._publish_assessments(out)
             if self._last_warning is not None and not (
                 0.0 <= now - self._last_warning_time < _WARNING_PERIOD_S - 1e-6
             ):
@@ -294,6 +301,25 @@ class PitchstabMonitor(Node):
             )
         except Exception as exc:
             self._failed("diagnostics timer", exc)
+
+    def _apply_descriptor(
+        self,
+        parameter: Parameter,
+        descriptor: ParameterDescriptor | None = None,
+        check_read_only: bool = True,
+    ) -> SetParametersResult:
+        """rclpy's check of one value against its descriptor (read-only, type, range), which
+        runs before the set-parameters callback: a refusal is made to name the key (rclpy
+        7.1's "Wrong parameter type, expected 'Type.DOUBLE' got 'Type.INTEGER'" does not, and
+        SetParameters answers by position) and counted with the node's other refusals."""
+        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
+        if result.successful:
+            return result
+        if hasattr(self, "_params_rejected"):  # not while the parameters are declared
+            self._params_rejected += 1
+        return SetParametersResult(
+            successful=False, reason=_named_refusal(parameter, result.reason)
+        )
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate the new set as a whole; reject with the reason, keeping the old values."""
@@ -403,6 +429,15 @@ class PitchstabMonitor(Node):
         return self._config
 
 
+def _named_refusal(parameter: Parameter, reason: str) -> str:
+    """rclpy's refusal of ``parameter`` with its key in front, and for an integer given to a
+    double how to write it."""
+    text = reason if parameter.name in reason else f"{parameter.name}: {reason}"
+    if parameter.type_ == Parameter.Type.INTEGER and "DOUBLE" in reason:
+        text += f" (ROS 2 parameters are typed: write {parameter.value}.0)"
+    return text
+
+
 def _timing(key: str, samples: deque[float]) -> list[tuple[str, str]]:
     """Median and max (ms) of recent processing times, as diagnostics key-values."""
     if not samples:
@@ -444,10 +479,6 @@ def _precheck_params_files(args: Sequence[str]) -> None:
         validate_values(values)
 
 
-def _one_line(exc: BaseException) -> str:
-    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-
-
 def main(args: Sequence[str] | None = None) -> int:
     """Console script ``pitchstab_monitor``. Returns the exit status: 0 after a clean shutdown
     (SIGINT, SIGTERM), 2 for a bad configuration (one line on stderr), 1 for anything else."""
@@ -455,14 +486,15 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         _precheck_params_files(argv)
     except (ConfigError, InputError) as exc:
-        print(f"{NODE_NAME}: {_one_line(exc)}", file=sys.stderr)
+        print(f"{NODE_NAME}: {first_line(exc)}", file=sys.stderr)
         return _EXIT_CONFIG
     try:
         rclpy.init(args=argv)
     except _rclpy.RCLError as exc:
-        print(f"{NODE_NAME}: bad ROS arguments: {_one_line(exc)}", file=sys.stderr)
+        print(f"{NODE_NAME}: bad ROS arguments: {first_line(exc)}", file=sys.stderr)
         return _EXIT_CONFIG
     node: PitchstabMonitor | None = None
+    executor: Any = None
     status = 0
     try:
         node = PitchstabMonitor()
@@ -470,15 +502,24 @@ def main(args: Sequence[str] | None = None) -> int:
         executor.add_node(node)
         spin_until_shutdown(executor)
     except StartupError as exc:
-        print(f"{NODE_NAME}: {_one_line(exc)}", file=sys.stderr)
+        print(f"{NODE_NAME}: {first_line(exc)}", file=sys.stderr)
         status = _EXIT_CONFIG
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _shut_down(executor, node)
     return status
+
+
+def _shut_down(executor: Any, node: PitchstabMonitor | None) -> None:
+    """Stop the executor before the node goes (it may still hold queued events of the node's
+    subscriptions and timer: an overload leaves thousands), then the context."""
+    if executor is not None:
+        with contextlib.suppress(Exception):
+            executor.shutdown(timeout_sec=5.0)
+    if node is not None:
+        node.destroy_node()
+    rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

@@ -75,7 +75,9 @@ def flight_state(t: np.ndarray) -> dict[str, np.ndarray]:
 class Rig:
     """One node on the inputs of :data:`INPUTS` and a probe publishing them."""
 
-    def __init__(self, tmp: Path, name: str, sim_time: bool, reliable: bool) -> None:
+    def __init__(
+        self, tmp: Path, name: str, sim_time: bool, reliable: bool, lockstep: bool = False
+    ) -> None:
         flat = {
             "atmosphere.source": "pressure_temperature",
             "inputs.thrust.required": False,
@@ -83,6 +85,11 @@ class Rig:
             "inputs.altitude.type": "geometry_msgs/msg/PointStamped",
             "use_sim_time": sim_time,
         }
+        if lockstep:
+            # Ticks only from the samples, never STALE ticks from the clock: the node's latest
+            # tick then says how far it has read its inputs, whatever the machine's speed, and
+            # the probe paced by it never overruns the input queues.
+            flat["inputs.stale_timeout_s"] = 3600.0
         if reliable:
             for n in INPUTS:
                 flat[f"qos_overrides./{name}/{n}.subscription.reliability"] = "reliable"
@@ -189,7 +196,7 @@ class Rig:
 
 
 def test_soak_on_sim_time_memory_is_bounded(tmp_path):
-    rig = Rig(tmp_path, "soak", sim_time=True, reliable=True)
+    rig = Rig(tmp_path, "soak", sim_time=True, reliable=True, lockstep=True)
     try:
         by_tick = lambda: (lambda: rig.last_tick, 2.0)  # noqa: E731
         rig.fly(T0, T0 + WARM_S, by_tick)
@@ -257,7 +264,15 @@ def test_burst_at_ten_times_the_nominal_rate_is_counted_and_survived(tmp_path):
         run(5.0, 1000.0)
         ticks_before = rig.ticks
         run(3.0, 100.0)
-        rig.probe.spin_until(lambda: False, 2.5)  # the last /diagnostics
+        # The node assessed again after the burst, and a /diagnostics stamped after the last
+        # message came (the node's wall clock): events, with a timeout that only catches a hang.
+        t_end = time.time()
+        rig.probe.spin_until(
+            lambda: rig.ticks > ticks_before + 10
+            and bool(rig.diagnostics)
+            and rig.diagnostics[-1][1] > t_end,
+            30.0,
+        )
         assert rig.proc.alive(), rig.proc.log()[-3000:]
         tasks = rig.diagnostics[-1][2]
         kv = tasks["node"]
@@ -291,7 +306,5 @@ def test_overload_on_sim_time_keeps_the_diagnostics_timer_running(tmp_path):
         assert kv["callback_failures"] == "0", kv
     finally:
         rc = rig.close()
-    # The exit status right after an overload is not asserted here: it was seen non-zero once in
-    # three CI runs (an open issue, noted for the next session); clean SIGINT/SIGTERM exits are
-    # held by test_node_flights and test_node_robustness.
     print(f"overload: node exit status {rc}")
+    assert rc == 0, rig.proc.log()[-3000:]

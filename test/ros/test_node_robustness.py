@@ -694,17 +694,18 @@ def _get(rig: Rig, t: Target, names: list[str]) -> dict[str, Any]:
 
 
 P = Parameter
-# rclpy refuses a value of the wrong type itself, before the node's callback, with a reason that
-# names the types but not the key (the result is positional in SetParameters).
-WRONG_TYPE = ["Wrong parameter type"]
+# rclpy refuses a value of the wrong type itself, before the node's callback; the node makes its
+# reason name the key (rclpy's own names only the types) and, for an integer given to a double,
+# say how to write it.
+WRONG_TYPE = "Wrong parameter type"
 BAD_SETS = [
-    # (parameters, words the reason must contain: the key, or for a wrong type rclpy's words)
-    ([P("vehicle.mass", value="heavy")], WRONG_TYPE),  # a string for a double
-    ([P("vehicle.mass", value=4000)], WRONG_TYPE),  # an integer for a double
-    ([P("vehicle.Cm_q", value=True)], WRONG_TYPE),  # a bool for a double
+    # (parameters, words the reason must contain: the key, and for a wrong type rclpy's words)
+    ([P("vehicle.mass", value="heavy")], ["vehicle.mass", WRONG_TYPE]),  # a string for a double
+    ([P("vehicle.mass", value=4000)], ["vehicle.mass", WRONG_TYPE, "4000.0"]),  # int for double
+    ([P("vehicle.Cm_q", value=True)], ["vehicle.Cm_q", WRONG_TYPE]),  # a bool for a double
     ([P("forecast.points", value=1)], ["forecast.points"]),  # below the integer range
-    ([P("forecast.points", value=20.5)], WRONG_TYPE),  # a double for an integer
-    ([P("inputs.thrust.required", value="yes")], WRONG_TYPE),  # not a bool
+    ([P("forecast.points", value=20.5)], ["forecast.points", WRONG_TYPE]),  # double for integer
+    ([P("inputs.thrust.required", value="yes")], ["inputs.thrust.required", WRONG_TYPE]),
     ([P("flight.flight_path_angle", value=3.0)], ["flight.flight_path_angle"]),  # > pi/2
     ([P("flight.flight_path_angle", value="sideways")], ["flight.flight_path_angle"]),
     ([P("atmosphere.source", value="guess")], ["atmosphere.source"]),  # not a choice
@@ -740,11 +741,12 @@ def test_bad_parameters_at_run_time_are_refused_and_the_old_values_kept(rig, key
     assert not r2.successful and "vehicle.mass" in r2.reason
     assert _get(rig, t, WATCHED) == before
     assert t.proc.alive()
-    # The node's own count of refused sets (rclpy refuses wrong types before the callback).
+    # The node's own count of refused sets: every one above, rclpy's type refusals included.
+    want = rejected0 + len(BAD_SETS) + 3
     rig.probe.spin_until(
-        lambda: int(t.node_values().get("parameter_sets_rejected", "0")) > rejected0, 30.0
+        lambda: int(t.node_values().get("parameter_sets_rejected", "0")) >= want, 30.0
     )
-    assert int(t.node_values()["parameter_sets_rejected"]) > rejected0
+    assert int(t.node_values()["parameter_sets_rejected"]) == want
 
 
 # ---------------------------------------------------------------------------------- valid flight
