@@ -268,9 +268,11 @@ def test_burst_at_ten_times_the_nominal_rate_is_counted_and_survived(tmp_path):
         # message came (the node's wall clock): events, with a timeout that only catches a hang.
         t_end = time.time()
         rig.probe.spin_until(
-            lambda: rig.ticks > ticks_before + 10
-            and bool(rig.diagnostics)
-            and rig.diagnostics[-1][1] > t_end,
+            lambda: (
+                rig.ticks > ticks_before + 10
+                and bool(rig.diagnostics)
+                and rig.diagnostics[-1][1] > t_end
+            ),
             30.0,
         )
         assert rig.proc.alive(), rig.proc.log()[-3000:]
