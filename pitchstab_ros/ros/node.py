@@ -47,6 +47,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
@@ -131,6 +132,7 @@ class PitchstabMonitor(Node):
 
         # Counters for the node's own diagnostics status.
         self._received = dict.fromkeys(INPUT_NAMES, 0)
+        self._undecodable = dict.fromkeys(INPUT_NAMES, 0)  # payloads that are not valid CDR
         self._failures: dict[str, int] = {}
         self._failures_reported = 0
         self._params_accepted = 0
@@ -156,12 +158,15 @@ class PitchstabMonitor(Node):
             except ValueError as exc:
                 raise StartupError(f"input {input_name!r}: {exc}") from exc
             self._input_types[input_name] = msgtype
+            # Raw: the node decodes the CDR itself, so that a payload that does not decode is
+            # counted (``undecodable.<input>``) instead of failing inside the rmw's take.
             self.create_subscription(
                 cls,
                 input_name,
-                self._input_callback(input_name, msgtype),
+                self._input_callback(input_name, msgtype, cls),
                 INPUT_QOS,
                 qos_overriding_options=input_qos_overriding(),
+                raw=True,
             )
 
         # Publishers of another type on an input topic are never delivered: find and report them.
@@ -239,28 +244,42 @@ class PitchstabMonitor(Node):
             raise StartupError(f"parameter {exc}") from exc
 
     # ------------------------------------------------------------------ callbacks
-    def _input_callback(self, input_name: str, msgtype: str) -> Callable[[Any], None]:
+    def _input_callback(self, input_name: str, msgtype: str, cls: type) -> Callable[[bytes], None]:
         clock = self.get_clock()
         stamped = msgtype != _F64
         received = self._received
-
+        undecodable = self._undecodable
         perf = time.perf_counter
 
-        def on_message(msg: Any) -> None:
+        def on_message(data: bytes) -> None:
             t0 = perf()
             try:
-                received[input_name] += 1
-                t = math.nan if stamped else clock.now().nanoseconds * 1e-9
-                out = self._monitor.push(sample_from_message(input_name, msgtype, msg, t))
-                if out:
-                    self._publish_assessments(out, t0)
-                    self._tick_callback.append(perf() - t0)
+                try:
+                    msg = deserialize_message(data, cls)
+                except Exception:  # not valid CDR for the type (rclpy raises RMWError)
+                    undecodable[input_name] += 1
+                    self._log_undecodable(input_name, len(data))
+                else:
+                    received[input_name] += 1
+                    t = math.nan if stamped else clock.now().nanoseconds * 1e-9
+                    out = self._monitor.push(sample_from_message(input_name, msgtype, msg, t))
+                    if out:
+                        self._publish_assessments(out, t0)
+                        self._tick_callback.append(perf() - t0)
             except Exception as exc:  # never into the executor: log and count
                 self._failed(f"{input_name} input", exc)
             if t0 >= self._poll_due:  # a burst of inputs never holds the poll back
                 self._on_poll()
 
         return on_message
+
+    def _log_undecodable(self, input_name: str, size: int) -> None:
+        self.get_logger().warning(
+            f"{input_name}: dropped a {size}-byte payload that is not valid CDR for "
+            f"{self._input_types[input_name]} ({self._undecodable[input_name]} so far: "
+            f"undecodable.{input_name} in /diagnostics)",
+            throttle_duration_sec=_LOG_THROTTLE_S,
+        )
 
     def _on_poll(self) -> None:
         """The 50 Hz poll: from the steady timer, or from an input callback when the timer's
@@ -396,6 +415,7 @@ class PitchstabMonitor(Node):
             ("use_sim_time", str(self.get_parameter("use_sim_time").value).lower()),
             *_timing("warning_latency_ms", self._to_warning),
             *_timing("tick_callback_ms", self._tick_callback),
+            *((f"undecodable.{k}", str(v)) for k, v in self._undecodable.items()),
         ]
         return StatusFields(level, f"{self.get_name()}: node", msg, "", tuple(values))
 

@@ -390,7 +390,11 @@ def run(tmp_path_factory):
         r.drive(THRUST_STOP_S)
         r.nodes["d"].stopped.add("thrust")  # node d: thrust stops, the rest goes on
         r.drive(RUN_S - THRUST_STOP_S)
-        r.probe.spin_until(lambda: False, 0.5)  # let the last outputs arrive
+        # The last outputs: every node's ~/forecast of each tick it published (it comes after the
+        # tick's ~/coefficients, which the lockstep waited for).
+        r.probe.spin_until(
+            lambda: all(len(d.forecasts) >= len(d.coefficients) for d in r.nodes.values()), 30.0
+        )
         yield r
     finally:
         r.close()
@@ -491,10 +495,13 @@ def test_stale_when_an_input_stops(run):
     stale = [(t, m) for t, lvl, r, m in d.warning_events() if r == "stale_input" and t > t_stop]
     assert stale, f"no STALE after thrust stopped: {d.warning_events()[-5:]}"
     t_first, message = stale[0]
+    print(f"STALE {t_first - t_stop:.3f} s after thrust stopped")
     assert "thrust" in message
-    # inputs.stale_timeout_s (1 s) + the node's once-a-second stale check (Monitor.advance on the
-    # 1 Hz work of the node clock) + 2 ticks; measured 1.0-2.0 s.
-    assert t_first - t_stop <= 1.0 + 1.0 + 2.0 / TICK_HZ + 1e-6
+    # Within one tick of inputs.stale_timeout_s (1 s): the node runs the stale check
+    # (Monitor.advance) on every 50 Hz poll, and a tick's age is taken at the tick's own time, so
+    # the bound holds however late the poll came; the fixture drives 20 s past the stop, so the
+    # STALE event was waited for, not guessed at.
+    assert t_first - t_stop <= 1.0 + 1.0 / TICK_HZ + 1e-6
     assert d.warnings[-1].level == DiagnosticStatus.STALE
     # Up to the stale timeout after the stop the flight was OK, on sim time (not wall time).
     ok = [(t, r) for t, lvl, r, _ in d.warning_events() if lvl == DiagnosticStatus.OK]
@@ -599,13 +606,24 @@ def test_bad_samples_are_counted_and_the_node_keeps_running(run):
     d = run.nodes["d"]
     d.nan_inputs.add("velocity")
     run.drive(1.0, {"d"})
+    nan_end_s = run.clock_ns(run.i) * 1e-9
     d.nan_inputs.clear()
     n = len(d.coefficients)
     run.drive(2.0, {"d"})
     assert d.proc.alive() and len(d.coefficients) > n
-    run.probe.spin_until(lambda: False, 0.2)
     name = f"{d.proc.name}: velocity input"
-    last = [st for a in run.diagnostics for st in a.status if st.name == name][-1]
+
+    def after_nan() -> list:  # d's velocity statuses stamped after the NaN second (sim time)
+        return [
+            st
+            for a in run.diagnostics
+            if a.header.stamp.sec + a.header.stamp.nanosec * 1e-9 >= nan_end_s
+            for st in a.status
+            if st.name == name
+        ]
+
+    assert run.probe.spin_until(lambda: bool(after_nan()), 30.0), "no /diagnostics after it"
+    last = after_nan()[-1]
     # Float64 inputs go out once per tick: 10 NaN velocities in that second.
     assert int(key_values(last).get("rejected.nan", "0")) == round(TICK_HZ)
 
