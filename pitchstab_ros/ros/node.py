@@ -1,7 +1,7 @@
 """``pitchstab_monitor``: the live pitch-stability monitor node (the rclpy shell of the monitor).
 
 Subscribes the telemetry inputs, feeds them to :class:`pitchstab_ros.monitor.Monitor` and
-publishes its assessments, to the interface of DESIGN.md:
+publishes its assessments, to the interface of docs/interface.md:
 
 - inputs ``velocity``, ``altitude``, ``density``, ``pressure``, ``temperature``, ``thrust``,
   ``alpha`` (relative names, remappable), sensor-data QoS overridable by ``qos_overrides``, the

@@ -27,24 +27,16 @@ import rclpy
 import yaml
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+
+from pitchstab_ros.monitor import OUTPUT_TOPICS
+from pitchstab_ros.ros.qos import RECORDER_QOS, output_qos
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = REPO / "config"
 
-RELIABLE_DEEP = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-LATCHED = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+RELIABLE_DEEP = RECORDER_QOS  # reliable, keep last 1000, volatile
+LATCHED = output_qos(OUTPUT_TOPICS["warning"])  # reliable, keep last 1, transient local
 
 
 def monitor_command() -> list[str]:

@@ -629,7 +629,8 @@ def test_bad_samples_are_counted_and_the_node_keeps_running(run):
 
 
 def test_qos_of_inputs_and_outputs(run):
-    """Inputs: best effort by default, reliable where qos_overrides say so; outputs per DESIGN."""
+    """Inputs: best effort by default, reliable where qos_overrides say so; outputs as
+    docs/interface.md states."""
     node = run.probe.node
 
     def sub_qos(topic):

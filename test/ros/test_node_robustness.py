@@ -188,7 +188,7 @@ def bad_messages(msgtype: str, input_name: str, rng: np.random.Generator, now_s:
 
 
 def message_value(msgtype: str, m: Any) -> tuple[float | None, float]:
-    """(stamp s or None for arrival-stamped Float64, value) as DESIGN.md defines them: the
+    """(stamp s or None for arrival-stamped Float64, value) as docs/interface.md defines them: the
     norm of the linear velocity, z, force.x, fluid_pressure, temperature, data."""
     if msgtype == F64:
         return None, m.data
@@ -767,14 +767,17 @@ def _publish_flight(rig: Rig, seconds: float) -> float:
     }  # fmt: skip
     fb_msgs = {n: Float64(data=v) for n, v in fb_values.items()}
     rho_a = float(accel.truth(0.0).rho[0])
-    t_start = time.time()
+    t_start_ns = time.time_ns()
+    t_start = t_start_ns * 1e-9
     n = round(seconds * FLIGHT_HZ)
     for i in range(n):
         due = t_start + i / FLIGHT_HZ
         while time.time() < due:
             rig.probe.spin_once(min(0.005, max(0.0, due - time.time())))
-        now_ns = time.time_ns()
-        tau = now_ns * 1e-9 - t_start
+        # Stamped on the 50 Hz grid, however late this process sends it: the fit's numbers do
+        # not depend on the machine's scheduling (clustered stamps make a worse-conditioned fit).
+        now_ns = t_start_ns + round(i * 1e9 / FLIGHT_HZ)
+        tau = (now_ns - t_start_ns) * 1e-9
         s = accel.truth(tau)
         stamp = Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
         tw = TwistStamped()

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -310,18 +311,17 @@ def test_demo_stops_its_children_on_ctrl_c(tmp_path):
         assert not Path(f"/proc/{k}").exists(), f"child {k} still there"
 
 
-@pytest.mark.ros
-def test_demo_fails_with_a_one_line_reason_when_the_monitor_cannot_start(tmp_path):
+def _demo_with_vehicle(tmp_path: Path, file_name: str, **vehicle: float) -> tuple[Path, Any]:
+    """Run the demo on reentry_probe with an inline vehicle changed by ``vehicle``; returns the
+    scenario file and the finished process."""
     import yaml
 
     from pitchstab_ros import paths
 
     scenario = yaml.safe_load(paths.scenario_file("reentry_probe").read_text())
-    vehicle = yaml.safe_load(paths.vehicle_file(scenario["vehicle"]).read_text())
-    vehicle = vehicle["/**"]["ros__parameters"]["vehicle"]
-    vehicle["mass"] = -300.0  # the monitor's parameter validation refuses it at start-up
-    scenario["vehicle"] = vehicle
-    bad = tmp_path / "bad_probe.yaml"
+    values = yaml.safe_load(paths.vehicle_file(scenario["vehicle"]).read_text())
+    scenario["vehicle"] = {**values["/**"]["ros__parameters"]["vehicle"], **vehicle}
+    bad = tmp_path / file_name
     bad.write_text(yaml.safe_dump(scenario))
     proc = subprocess.run(
         [*_demo_cmd(), str(bad), "--out", str(tmp_path / "out")],
@@ -332,6 +332,13 @@ def test_demo_fails_with_a_one_line_reason_when_the_monitor_cannot_start(tmp_pat
         env=os.environ.copy(),
         check=False,
     )
+    return bad, proc
+
+
+@pytest.mark.ros
+def test_demo_fails_with_a_one_line_reason_when_the_monitor_cannot_start(tmp_path):
+    # mass -300: the monitor's parameter validation refuses it at start-up (and the simulator)
+    bad, proc = _demo_with_vehicle(tmp_path, "bad_probe.yaml", mass=-300.0)
     # The configuration is checked once, before either child starts: one line naming the file
     # and the key, whichever child would have refused it first (no race between them).
     assert proc.returncode == 2, proc.stdout + proc.stderr
@@ -342,29 +349,11 @@ def test_demo_fails_with_a_one_line_reason_when_the_monitor_cannot_start(tmp_pat
     assert not (tmp_path / "out" / "bad_probe.png").exists()
 
 
+@pytest.mark.ros
 def test_demo_names_the_monitor_parameter_it_refuses_before_starting_a_child(tmp_path):
     """A vehicle key the monitor's validation refuses is reported from the same single check,
     naming the scenario file that holds the inline vehicle and the key."""
-    import yaml
-
-    from pitchstab_ros import paths
-
-    scenario = yaml.safe_load(paths.scenario_file("reentry_probe").read_text())
-    vehicle = yaml.safe_load(paths.vehicle_file(scenario["vehicle"]).read_text())
-    vehicle = vehicle["/**"]["ros__parameters"]["vehicle"]
-    vehicle["unknown_key_for_the_monitor"] = 1.0
-    scenario["vehicle"] = vehicle
-    bad = tmp_path / "odd_probe.yaml"
-    bad.write_text(yaml.safe_dump(scenario))
-    proc = subprocess.run(
-        [*_demo_cmd(), str(bad), "--out", str(tmp_path / "out")],
-        capture_output=True,
-        text=True,
-        timeout=90,
-        cwd=tmp_path,
-        env=os.environ.copy(),
-        check=False,
-    )
+    bad, proc = _demo_with_vehicle(tmp_path, "odd_probe.yaml", unknown_key_for_the_monitor=1.0)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     first = proc.stderr.splitlines()[0]
     assert first.startswith("pitchstab_demo: bad"), proc.stderr
