@@ -1,7 +1,7 @@
 """``pitchstab_monitor``: the live pitch-stability monitor node (the rclpy shell of the monitor).
 
 Subscribes the telemetry inputs, feeds them to :class:`pitchstab_ros.monitor.Monitor` and
-publishes its assessments, to the interface of DESIGN.md:
+publishes its assessments, to the interface of docs/interface.md:
 
 - inputs ``velocity``, ``altitude``, ``density``, ``pressure``, ``temperature``, ``thrust``,
   ``alpha`` (relative names, remappable), sensor-data QoS overridable by ``qos_overrides``, the
@@ -29,6 +29,7 @@ config/vehicles/reentry_probe.yaml [-p use_sim_time:=true]``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import time
@@ -39,13 +40,14 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
@@ -68,6 +70,7 @@ from pitchstab_ros.monitor import (
     sample_from_message,
     warning_status,
 )
+from pitchstab_ros.text import first_line
 
 from .convert import diagnostic_array, import_message, time_msg
 from .params import (
@@ -122,6 +125,7 @@ class PitchstabMonitor(Node):
 
         # Counters for the node's own diagnostics status.
         self._received = dict.fromkeys(INPUT_NAMES, 0)
+        self._undecodable = dict.fromkeys(INPUT_NAMES, 0)  # payloads that are not valid CDR
         self._failures: dict[str, int] = {}
         self._failures_reported = 0
         self._params_accepted = 0
@@ -147,12 +151,15 @@ class PitchstabMonitor(Node):
             except ValueError as exc:
                 raise StartupError(f"input {input_name!r}: {exc}") from exc
             self._input_types[input_name] = msgtype
+            # Raw: the node decodes the CDR itself, so that a payload that does not decode is
+            # counted (``undecodable.<input>``) instead of failing inside the rmw's take.
             self.create_subscription(
                 cls,
                 input_name,
-                self._input_callback(input_name, msgtype),
+                self._input_callback(input_name, msgtype, cls),
                 INPUT_QOS,
                 qos_overriding_options=input_qos_overriding(),
+                raw=True,
             )
 
         # Publishers of another type on an input topic are never delivered: find and report them.
@@ -164,6 +171,7 @@ class PitchstabMonitor(Node):
         # overflow (ros2/rclcpp#2457), and a steady timer keeps /diagnostics, STALE and the
         # warning repeat alive. 50 Hz polling keeps 1 Hz of sim time up to 50x real time.
         self._timer_last = -math.inf
+        self._poll_due = 0.0  # perf_counter time of the next poll
         self._timer = self.create_timer(
             _POLL_PERIOD_S, self._on_poll, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
@@ -230,42 +238,68 @@ class PitchstabMonitor(Node):
             raise StartupError(f"parameter {exc}") from exc
 
     # ------------------------------------------------------------------ callbacks
-    def _input_callback(self, input_name: str, msgtype: str) -> Callable[[Any], None]:
+    def _input_callback(self, input_name: str, msgtype: str, cls: type) -> Callable[[bytes], None]:
         clock = self.get_clock()
         stamped = msgtype != _F64
         received = self._received
-
+        undecodable = self._undecodable
         perf = time.perf_counter
 
-        def on_message(msg: Any) -> None:
+        def on_message(data: bytes) -> None:
+            t0 = perf()
             try:
-                t0 = perf()
-                received[input_name] += 1
-                t = math.nan if stamped else clock.now().nanoseconds * 1e-9
-                out = self._monitor.push(sample_from_message(input_name, msgtype, msg, t))
-                if out:
-                    self._publish_assessments(out, t0)
-                    self._tick_callback.append(perf() - t0)
+                try:
+                    msg = deserialize_message(data, cls)
+                except Exception:  # not valid CDR for the type (rclpy raises RMWError)
+                    undecodable[input_name] += 1
+                    self._log_undecodable(input_name, len(data))
+                else:
+                    received[input_name] += 1
+                    t = math.nan if stamped else clock.now().nanoseconds * 1e-9
+                    out = self._monitor.push(sample_from_message(input_name, msgtype, msg, t))
+                    if out:
+                        self._publish_assessments(out, t0)
+                        self._tick_callback.append(perf() - t0)
             except Exception as exc:  # never into the executor: log and count
                 self._failed(f"{input_name} input", exc)
+            if t0 >= self._poll_due:  # a burst of inputs never holds the poll back
+                self._on_poll()
 
         return on_message
 
+    def _log_undecodable(self, input_name: str, size: int) -> None:
+        self.get_logger().warning(
+            f"{input_name}: dropped a {size}-byte payload that is not valid CDR for "
+            f"{self._input_types[input_name]} ({self._undecodable[input_name]} so far: "
+            f"undecodable.{input_name} in /diagnostics)",
+            throttle_duration_sec=_LOG_THROTTLE_S,
+        )
+
     def _on_poll(self) -> None:
+        """The 50 Hz poll: from the steady timer, or from an input callback when the timer's
+        event is due but queued behind a burst of input events (the EventsExecutor serves its
+        events in order), so the periodic work is never more than one poll period and one
+        callback late however long the burst."""
+        self._poll_due = time.perf_counter() + _POLL_PERIOD_S
         now = self._now()
         if now <= 0.0:  # sim time before the first /clock
             return
+        # Every poll: the ticks a silent input holds up are released (STALE) within one poll
+        # of inputs.stale_timeout_s, not at the next second.
+        try:
+            out = self._monitor.advance(now)
+            if out:
+                self._publish_assessments(out)
+        except Exception as exc:
+            self._failed("stale check", exc)
         if now - self._timer_last >= _DIAGNOSTICS_PERIOD_S or now < self._timer_last:
             self._timer_last = now
             self._on_timer()
 
     def _on_timer(self) -> None:
+        """The once-a-second work of the node clock: the warning repeat and /diagnostics."""
         try:
             now = self._now()
-            if now > 0.0:  # 0: sim time before the first /clock
-                out = self._monitor.advance(now)
-                if out:
-                    self._publish_assessments(out)
             if self._last_warning is not None and not (
                 0.0 <= now - self._last_warning_time < _WARNING_PERIOD_S - 1e-6
             ):
@@ -280,6 +314,25 @@ class PitchstabMonitor(Node):
             )
         except Exception as exc:
             self._failed("diagnostics timer", exc)
+
+    def _apply_descriptor(
+        self,
+        parameter: Parameter,
+        descriptor: ParameterDescriptor | None = None,
+        check_read_only: bool = True,
+    ) -> SetParametersResult:
+        """rclpy's check of one value against its descriptor (read-only, type, range), which
+        runs before the set-parameters callback: a refusal is made to name the key (rclpy
+        7.1's "Wrong parameter type, expected 'Type.DOUBLE' got 'Type.INTEGER'" does not, and
+        SetParameters answers by position) and counted with the node's other refusals."""
+        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
+        if result.successful:
+            return result
+        if hasattr(self, "_params_rejected"):  # not while the parameters are declared
+            self._params_rejected += 1
+        return SetParametersResult(
+            successful=False, reason=_named_refusal(parameter, result.reason)
+        )
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate the new set as a whole; reject with the reason, keeping the old values."""
@@ -358,6 +411,7 @@ class PitchstabMonitor(Node):
             ("use_sim_time", str(self.get_parameter("use_sim_time").value).lower()),
             *_timing("warning_latency_ms", self._to_warning),
             *_timing("tick_callback_ms", self._tick_callback),
+            *((f"undecodable.{k}", str(v)) for k, v in self._undecodable.items()),
         ]
         return StatusFields(level, f"{self.get_name()}: node", msg, "", tuple(values))
 
@@ -389,6 +443,15 @@ class PitchstabMonitor(Node):
     def config(self) -> MonitorConfig:
         """The configuration in effect."""
         return self._config
+
+
+def _named_refusal(parameter: Parameter, reason: str) -> str:
+    """rclpy's refusal of ``parameter`` with its key in front, and for an integer given to a
+    double how to write it."""
+    text = reason if parameter.name in reason else f"{parameter.name}: {reason}"
+    if parameter.type_ == Parameter.Type.INTEGER and "DOUBLE" in reason:
+        text += f" (ROS 2 parameters are typed: write {parameter.value}.0)"
+    return text
 
 
 def _timing(key: str, samples: deque[float]) -> list[tuple[str, str]]:
@@ -432,10 +495,6 @@ def _precheck_params_files(args: Sequence[str]) -> None:
         validate_values(values)
 
 
-def _one_line(exc: BaseException) -> str:
-    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-
-
 def main(args: Sequence[str] | None = None) -> int:
     """Console script ``pitchstab_monitor``. Returns the exit status: 0 after a clean shutdown
     (SIGINT, SIGTERM), 2 for a bad configuration (one line on stderr), 1 for anything else."""
@@ -443,14 +502,15 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         _precheck_params_files(argv)
     except (ConfigError, InputError) as exc:
-        print(f"{NODE_NAME}: {_one_line(exc)}", file=sys.stderr)
+        print(f"{NODE_NAME}: {first_line(exc)}", file=sys.stderr)
         return _EXIT_CONFIG
     try:
         rclpy.init(args=argv)
     except _rclpy.RCLError as exc:
-        print(f"{NODE_NAME}: bad ROS arguments: {_one_line(exc)}", file=sys.stderr)
+        print(f"{NODE_NAME}: bad ROS arguments: {first_line(exc)}", file=sys.stderr)
         return _EXIT_CONFIG
     node: PitchstabMonitor | None = None
+    executor: Any = None
     status = 0
     try:
         node = PitchstabMonitor()
@@ -458,15 +518,24 @@ def main(args: Sequence[str] | None = None) -> int:
         executor.add_node(node)
         spin_until_shutdown(executor)
     except StartupError as exc:
-        print(f"{NODE_NAME}: {_one_line(exc)}", file=sys.stderr)
+        print(f"{NODE_NAME}: {first_line(exc)}", file=sys.stderr)
         status = _EXIT_CONFIG
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _shut_down(executor, node)
     return status
+
+
+def _shut_down(executor: Any, node: PitchstabMonitor | None) -> None:
+    """Stop the executor before the node goes (it may still hold queued events of the node's
+    subscriptions and timer: an overload leaves thousands), then the context."""
+    if executor is not None:
+        with contextlib.suppress(Exception):
+            executor.shutdown(timeout_sec=5.0)
+    if node is not None:
+        node.destroy_node()
+    rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

@@ -188,7 +188,7 @@ def bad_messages(msgtype: str, input_name: str, rng: np.random.Generator, now_s:
 
 
 def message_value(msgtype: str, m: Any) -> tuple[float | None, float]:
-    """(stamp s or None for arrival-stamped Float64, value) as DESIGN.md defines them: the
+    """(stamp s or None for arrival-stamped Float64, value) as docs/interface.md defines them: the
     norm of the linear velocity, z, force.x, fluid_pressure, temperature, data."""
     if msgtype == F64:
         return None, m.data
@@ -258,6 +258,10 @@ class Rig:
     def __init__(self, tmp) -> None:
         self.tmp = tmp
         self.probe = Probe("pitchstab_robustness_probe")
+        # The ground view (/diagnostics, ~/warning) spins in a thread of its own: the probe's
+        # thread is busy publishing the flood and would see the node's outputs only between
+        # its chunks, measuring itself rather than the node.
+        self.ground = Probe("pitchstab_robustness_ground")
         self.intruder = Probe("pitchstab_wrong_types")  # its own participant
         self.wrong_pubs: dict[str, Any] = {}
         self.targets: dict[str, Target] = {}
@@ -288,19 +292,19 @@ class Rig:
             for n, msgtype in spec["types"].items():
                 t.pubs[n] = node.create_publisher(CLASSES[msgtype], proc.topic(n), qos)
                 t.sent[n] = 0
-            node.create_subscription(
+            self.ground.node.create_subscription(
                 DiagnosticStatus,
                 proc.topic("~/warning"),
                 lambda m, t=t: t.warnings.append((time.monotonic(), m)),
                 LATCHED,
             )
-            node.create_subscription(
+            self.ground.node.create_subscription(
                 Float64MultiArray,
                 proc.topic("~/coefficients"),
                 lambda m, t=t: t.coefficients.append((time.monotonic(), list(m.data))),
                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
             )
-            node.create_subscription(
+            self.ground.node.create_subscription(
                 JointTrajectory,
                 proc.topic("~/envelope"),
                 lambda m, t=t: t.envelope_stamps.append(
@@ -309,9 +313,10 @@ class Rig:
                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
             )
             self.targets[key] = t
-        self.probe.node.create_subscription(
+        self.ground.node.create_subscription(
             DiagnosticArray, "/diagnostics", self._on_diagnostics, DIAGNOSTICS_QOS
         )
+        self.ground.spin_in_background()
         self._wait_discovery()
 
     def _on_diagnostics(self, arr: DiagnosticArray) -> None:
@@ -432,6 +437,7 @@ class Rig:
         for t in self.targets.values():
             t.proc.stop()
         self.intruder.close()
+        self.ground.close()
         self.probe.close()
 
 
@@ -444,7 +450,13 @@ def rig(tmp_path_factory):
         r.unset_stamps()
         r.settle()
         r.settled = time.monotonic()
-        r.probe.spin_until(lambda: False, 3.0)  # the diagnostics after the last message
+        # The diagnostics after the last message: until each node was heard past the checked
+        # windows (the flood + 2 s, settled + 3 s), an event, not a guess at how long it takes.
+        end = max(r.window[1] + 2.0, r.settled + 3.0)
+        r.probe.spin_until(
+            lambda: all(t.diagnostics and t.diagnostics[-1][0] > end for t in r.targets.values()),
+            60.0,
+        )
         yield r
     finally:
         r.close()
@@ -651,8 +663,8 @@ def test_publishers_of_another_type_are_reported(rig):
         s = t.latest("input types")
         return len(t.diagnostics) > n + 1 and s is not None and s.level == DiagnosticStatus.OK
 
-    assert rig.probe.spin_until(cleared, 15.0), key_values(t.latest("input types"))
-    assert " is gone" in t.proc.log()
+    assert rig.probe.spin_until(cleared, 30.0), key_values(t.latest("input types"))
+    assert rig.probe.spin_until(lambda: " is gone" in t.proc.log(), 30.0), t.proc.log()[-3000:]
 
 
 # ---------------------------------------------------------------------------------- parameters
@@ -682,17 +694,18 @@ def _get(rig: Rig, t: Target, names: list[str]) -> dict[str, Any]:
 
 
 P = Parameter
-# rclpy refuses a value of the wrong type itself, before the node's callback, with a reason that
-# names the types but not the key (the result is positional in SetParameters).
-WRONG_TYPE = ["Wrong parameter type"]
+# rclpy refuses a value of the wrong type itself, before the node's callback; the node makes its
+# reason name the key (rclpy's own names only the types) and, for an integer given to a double,
+# say how to write it.
+WRONG_TYPE = "Wrong parameter type"
 BAD_SETS = [
-    # (parameters, words the reason must contain: the key, or for a wrong type rclpy's words)
-    ([P("vehicle.mass", value="heavy")], WRONG_TYPE),  # a string for a double
-    ([P("vehicle.mass", value=4000)], WRONG_TYPE),  # an integer for a double
-    ([P("vehicle.Cm_q", value=True)], WRONG_TYPE),  # a bool for a double
+    # (parameters, words the reason must contain: the key, and for a wrong type rclpy's words)
+    ([P("vehicle.mass", value="heavy")], ["vehicle.mass", WRONG_TYPE]),  # a string for a double
+    ([P("vehicle.mass", value=4000)], ["vehicle.mass", WRONG_TYPE, "4000.0"]),  # int for double
+    ([P("vehicle.Cm_q", value=True)], ["vehicle.Cm_q", WRONG_TYPE]),  # a bool for a double
     ([P("forecast.points", value=1)], ["forecast.points"]),  # below the integer range
-    ([P("forecast.points", value=20.5)], WRONG_TYPE),  # a double for an integer
-    ([P("inputs.thrust.required", value="yes")], WRONG_TYPE),  # not a bool
+    ([P("forecast.points", value=20.5)], ["forecast.points", WRONG_TYPE]),  # double for integer
+    ([P("inputs.thrust.required", value="yes")], ["inputs.thrust.required", WRONG_TYPE]),
     ([P("flight.flight_path_angle", value=3.0)], ["flight.flight_path_angle"]),  # > pi/2
     ([P("flight.flight_path_angle", value="sideways")], ["flight.flight_path_angle"]),
     ([P("atmosphere.source", value="guess")], ["atmosphere.source"]),  # not a choice
@@ -728,11 +741,12 @@ def test_bad_parameters_at_run_time_are_refused_and_the_old_values_kept(rig, key
     assert not r2.successful and "vehicle.mass" in r2.reason
     assert _get(rig, t, WATCHED) == before
     assert t.proc.alive()
-    # The node's own count of refused sets (rclpy refuses wrong types before the callback).
+    # The node's own count of refused sets: every one above, rclpy's type refusals included.
+    want = rejected0 + len(BAD_SETS) + 3
     rig.probe.spin_until(
-        lambda: int(t.node_values().get("parameter_sets_rejected", "0")) > rejected0, 5.0
+        lambda: int(t.node_values().get("parameter_sets_rejected", "0")) >= want, 30.0
     )
-    assert int(t.node_values()["parameter_sets_rejected"]) > rejected0
+    assert int(t.node_values()["parameter_sets_rejected"]) == want
 
 
 # ---------------------------------------------------------------------------------- valid flight
@@ -753,14 +767,17 @@ def _publish_flight(rig: Rig, seconds: float) -> float:
     }  # fmt: skip
     fb_msgs = {n: Float64(data=v) for n, v in fb_values.items()}
     rho_a = float(accel.truth(0.0).rho[0])
-    t_start = time.time()
+    t_start_ns = time.time_ns()
+    t_start = t_start_ns * 1e-9
     n = round(seconds * FLIGHT_HZ)
     for i in range(n):
         due = t_start + i / FLIGHT_HZ
         while time.time() < due:
             rig.probe.spin_once(min(0.005, max(0.0, due - time.time())))
-        now_ns = time.time_ns()
-        tau = now_ns * 1e-9 - t_start
+        # Stamped on the 50 Hz grid, however late this process sends it: the fit's numbers do
+        # not depend on the machine's scheduling (clustered stamps make a worse-conditioned fit).
+        now_ns = t_start_ns + round(i * 1e9 / FLIGHT_HZ)
+        tau = (now_ns - t_start_ns) * 1e-9
         s = accel.truth(tau)
         stamp = Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
         tw = TwistStamped()
@@ -785,8 +802,15 @@ def test_a_valid_flight_after_the_flood_gives_the_core_coefficients(rig):
     fa, fb = rig.targets["fa"], rig.targets["fb"]
     na, nb, ne = len(fa.coefficients), len(fb.coefficients), len(fa.envelope_stamps)
     t_start = _publish_flight(rig, FLIGHT_S)
-    rig.probe.spin_until(lambda: False, 1.0)
     i_b, i_c, i_mu = (COEFFICIENT_LABELS.index(x) for x in ("b", "c", "mu"))
+    need = 0.6 * FLIGHT_S * 10.0  # assessed ticks of each node (10 Hz forecast)
+
+    def flown() -> bool:  # fa's last tick came; fb assessed enough (waits only catch a hang)
+        last = max((t_k for t_k, _ in fa.envelope_stamps[ne:]), default=-math.inf)
+        fb_ok = sum(math.isfinite(v[i_b]) for _, v in fb.coefficients[nb:]) >= need
+        return last >= t_start + FLIGHT_S - 0.3 and fb_ok
+
+    rig.probe.spin_until(flown, 30.0)
 
     # fb: constant state, every tick after the warm-up equals the core's b, c, mu.
     exp = rig.cruise.expected(0.0)
