@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "monitor"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # flights, vehicles
 
 from monitor_flights import (
     RATES,

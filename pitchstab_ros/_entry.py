@@ -49,7 +49,7 @@ def demo() -> Any:
 
 def sim() -> Any:
     """``pitchstab_sim``"""
-    return launch("pitchstab_sim", "pitchstab_ros.sim.node")
+    return launch("pitchstab_sim", "pitchstab_ros.sim.cli")
 
 
 def replay() -> Any:

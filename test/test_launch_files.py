@@ -24,7 +24,7 @@ import setuptools
 import yaml
 
 from pitchstab_ros.monitor import config_from_parameters, load_params_files
-from pitchstab_ros.sim.node import main as sim_main
+from pitchstab_ros.sim.cli import main as sim_main
 
 ROOT = Path(__file__).resolve().parent.parent
 PKG = "pitchstab_ros"

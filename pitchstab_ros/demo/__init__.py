@@ -1,7 +1,7 @@
 """``pitchstab_demo``: the main job — watch a flight diverge and be warned in time, over DDS.
 
 ``pitchstab_demo [SCENARIO] [--rate-factor X] [--out DIR] [--no-plot]`` starts the simulator
-(``pitchstab_ros.sim.node``) and the monitor node (``pitchstab_ros.ros.node``) as separate
+(``pitchstab_ros.sim.cli``) and the monitor node (``pitchstab_ros.ros.node``) as separate
 processes on sim time, in their own ROS domain (unless ``ROS_DOMAIN_ID`` is set) on loopback,
 with the scenario's vehicle parameters. The whole configuration is checked once before either
 starts (a bad value is reported naming its file and key). While the flight runs the console

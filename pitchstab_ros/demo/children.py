@@ -107,12 +107,12 @@ def monitor_command(sc: DemoScenario) -> list[str]:
 
 
 def sim_command(sc: DemoScenario, rate_factor: float, bag: Path, subscribers: int) -> list[str]:
-    """``python -m pitchstab_ros.sim.node --scenario ... --rate-factor ... --record BAG``: it
+    """``python -m pitchstab_ros.sim.cli --scenario ... --rate-factor ... --record BAG``: it
     starts when ``subscribers`` nodes (the monitor, the demo) listen to velocity and /clock."""
     return [
         sys.executable,
         "-m",
-        "pitchstab_ros.sim.node",
+        "pitchstab_ros.sim.cli",
         "--scenario",
         str(sc.path),
         "--rate-factor",

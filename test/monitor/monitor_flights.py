@@ -1,124 +1,37 @@
 """Synthetic telemetry of flights whose answer the physics core knows (for the monitor tests/bench).
 
-Straight-path point-mass flights in an exponential atmosphere, integrated with solve_ivp DOP853
-(rtol 1e-11): m V' = -D - m g sin(gamma0) + T, y' = V sin(gamma0), rho = rho0 exp(-beta y). With
-g = 0 (the default) this is exactly the paper's coasting model (§3). Each flight also carries the
-true rates (V', rho', T') so the core's b, c can be evaluated on the exact inputs.
+The flights are the tests' shared straight-path generator (``test/flights.py``); here: sampling
+them as the monitor's inputs, and Eq 4 integrated along them.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
+from flights import BETA, RHO0, constant_acceleration_flight, straight_flight
+from flights import SampledFlight as Flight
 from scipy.integrate import solve_ivp
+from vehicles import vehicle_params
 
 from pitchstab_ros import physics
-from pitchstab_ros.monitor import Sample, Signal, config_from_parameters, load_params_files
+from pitchstab_ros.monitor import Sample, Signal, config_from_parameters
 
-REPO = Path(__file__).resolve().parents[2]
-VEHICLES = REPO / "config" / "vehicles"
-RHO0 = 1.225
-BETA = 1.0 / 7000.0
-
-
-def vehicle_params(name: str) -> dict:
-    """The flat parameters of config/vehicles/<name>.yaml."""
-    return load_params_files([VEHICLES / f"{name}.yaml"])
-
-
-@dataclass
-class Flight:
-    """Sampled truth: times (s) and the exact state and rates."""
-
-    t: np.ndarray
-    V: np.ndarray
-    y: np.ndarray
-    rho: np.ndarray
-    T: np.ndarray
-    V_dot: np.ndarray
-    rho_dot: np.ndarray
-    T_dot: np.ndarray
-    gamma0: float
-    rho0: float
-    beta: float
-
-    def at(self, t: float) -> dict[str, float]:
-        """Truth at time t (must be a sample time of the truth grid)."""
-        i = int(np.argmin(np.abs(self.t - t)))
-        if abs(self.t[i] - t) > 1e-9:
-            raise ValueError(f"no truth sample at t={t}")
-        return {
-            k: float(getattr(self, k)[i])
-            for k in ("V", "y", "rho", "T", "V_dot", "rho_dot", "T_dot")
-        }
-
-
-def straight_flight(
-    vehicle: physics.Vehicle,
-    V0: float,
-    y0: float,
-    gamma0: float,
-    t_end: float,
-    dt: float = 0.002,
-    thrust: float = 0.0,
-    g: float = 0.0,
-    rho0: float = RHO0,
-    beta: float = BETA,
-) -> Flight:
-    """Coasting (thrust = 0) or constant-thrust flight along a straight path at gamma0 (rad)."""
-    m, S, CD = vehicle.mass, vehicle.reference_area, vehicle.CD
-    sg = math.sin(gamma0)
-
-    def rhs(_t, s):
-        V, y = s
-        rho = rho0 * math.exp(-beta * y)
-        return [(-0.5 * rho * V * V * S * CD + thrust) / m - g * sg, V * sg]
-
-    t = np.round(np.arange(0.0, t_end + 0.5 * dt, dt), 9)
-    sol = solve_ivp(rhs, (0.0, t[-1]), [V0, y0], method="DOP853", rtol=1e-11, atol=1e-9, t_eval=t)
-    V, y = sol.y
-    rho = rho0 * np.exp(-beta * y)
-    V_dot = (-0.5 * rho * V * V * S * CD + thrust) / m - g * sg
-    rho_dot = -beta * V * sg * rho
-    T = np.full_like(V, thrust)
-    return Flight(t, V, y, rho, T, V_dot, rho_dot, np.zeros_like(V), gamma0, rho0, beta)
-
-
-def constant_acceleration_flight(
-    vehicle: physics.Vehicle,
-    V0: float,
-    A: float,
-    y0: float,
-    t_end: float,
-    dt: float = 0.002,
-    rho0: float = RHO0,
-    beta: float = BETA,
-) -> Flight:
-    """Level flight, V = V0 + A t exactly, constant density, thrust from Eq 8."""
-    t = np.round(np.arange(0.0, t_end + 0.5 * dt, dt), 9)
-    V = V0 + A * t
-    rho_c = rho0 * math.exp(-beta * y0)
-    rho = np.full_like(t, rho_c)
-    T = physics.level_flight_thrust(vehicle, V, rho, A)
-    mu0 = rho_c * vehicle.reference_area * vehicle.reference_length / (2 * vehicle.mass)
-    T_dot = 2.0 * vehicle.mass * mu0 * vehicle.CD * V * A / vehicle.reference_length
-    return Flight(
-        t,
-        V,
-        np.full_like(t, y0),
-        rho,
-        T,
-        np.full_like(t, A),
-        np.zeros_like(t),
-        T_dot,
-        0.0,
-        rho0,
-        beta,
-    )
-
+__all__ = [
+    "BETA",
+    "RATES",
+    "RHO0",
+    "Flight",
+    "Sample",
+    "Signal",
+    "config_for",
+    "constant_acceleration_flight",
+    "integrate_alpha",
+    "peaks",
+    "samples",
+    "straight_flight",
+    "vehicle_params",
+]
 
 RATES = {"velocity": 50.0, "altitude": 50.0, "density": 50.0, "thrust": 50.0}
 

@@ -24,6 +24,9 @@ def long_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
 
 
+_FIRST_CHUNK_BYTES = 64 * 1024  # header, schemas and channels are a few kB; a chunk is more
+
+
 def _start(bag: Path, out: Path) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [
@@ -47,13 +50,15 @@ def _start(bag: Path, out: Path) -> subprocess.Popen[str]:
 
 
 def _wait_for_partial(out: Path, proc: subprocess.Popen[str]) -> None:
-    partial = out.with_name(out.name + ".partial")
-    deadline = time.monotonic() + 60
-    while not (partial / f"{out.name}_0.mcap").exists():
+    """Until the replay has written its first chunk (the file grows past its header and
+    schemas): the replay is then well under way — the bag holds hundreds of chunks — and its
+    first ticks are in the file. A wait on the replay's own progress, not on the clock."""
+    mcap = out.with_name(out.name + ".partial") / f"{out.name}_0.mcap"
+    deadline = time.monotonic() + 120
+    while not (mcap.exists() and mcap.stat().st_size > _FIRST_CHUNK_BYTES):
         assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline
-        time.sleep(0.05)
-    time.sleep(1.0)  # well into the replay
+        assert time.monotonic() < deadline, "the replay wrote no chunk in 120 s"
+        time.sleep(0.01)
 
 
 def test_sigint_finishes_the_output_bag(long_bag: Path, tmp_path: Path) -> None:
