@@ -15,6 +15,11 @@ Design
   the offset or chunk, and the topic; topics whose type cannot be decoded go into
   :attr:`BagSource.undecodable_topics` and the other topics are still read. Only a bag with
   nothing readable raises :class:`BagError`, with a one-line reason.
+- A message record whose log time lies outside its chunk's own time range (chunk index and
+  header) or outside the file's summary range (Statistics and chunk indexes, when the summary
+  passes its CRC) is damage: a salvaged record of a damaged chunk with a garbage time. It is
+  counted in :attr:`BagSource.damage` with the file and chunk or offset, never delivered, and
+  left out of the counts and time range.
 - Topics come from the MCAP channels, never from matching metadata.yaml against them (rosbags'
   reader reads zero messages when the yaml's QoS differs from the channel's, as in rosbag2's own
   convert_a test bag); metadata.yaml only fills in what the MCAP lacks and is checked against the
@@ -56,6 +61,8 @@ _REC = struct.Struct("<BQ")
 _MSG = struct.Struct("<HIQQ")
 _CHUNK_FIXED = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
 _U64 = struct.Struct("<Q")
+_TIME_MAX = 2**64 - 1
+_TIMES = struct.Struct("<QQ")  # a chunk's message start and end time
 _MAX_RECORD = 4 * 2**30
 _SEGMENT_BYTES = 1 << 20  # loose (unchunked) messages are read back in segments of ~1 MiB
 _SEPARATOR = "=" * 80 + "\n"
@@ -142,6 +149,11 @@ class _Unit:
     t_start: int
     t_end: int
     number: int  # chunk number within the file, for damage reports
+    # Log times a message of this unit may have (ns): the chunk's own stated range (chunk index
+    # and header) within the file's summary range. A record outside is damage, never delivered.
+    lo: int = 0
+    hi: int = _TIME_MAX
+    report_range: bool = True  # False when the record scan at open already reported it
 
 
 @dataclass
@@ -154,6 +166,14 @@ class _File:
     t_start: int | None = None
     t_end: int | None = None
     indexed: bool = True
+    # (first, last) log time of the file's MCAP Statistics when its summary passes its CRC
+    stated: tuple[int, int] | None = None
+
+    def allowed(self, lo: int = 0, hi: int = _TIME_MAX) -> tuple[int, int]:
+        """``[lo, hi]`` within the file's stated (summary) time range, ns."""
+        if self.stated is None:
+            return lo, hi
+        return max(lo, self.stated[0]), min(hi, self.stated[1])
 
 
 def open_bag(path: str | os.PathLike[str]) -> BagSource:
@@ -336,13 +356,15 @@ class BagSource:
                 summary.chunk_indexes
                 or (summary.statistics is not None and summary.statistics.message_count == 0)
             )
+            crc_bad = _summary_crc_problem(fh, size) if summary is not None else ""
             if summary is not None and summary.statistics is not None:
-                used = set(summary.statistics.channel_message_counts)
+                st = summary.statistics
+                used = set(st.channel_message_counts)
                 usable = usable and used <= set(summary.channels)
+                if not crc_bad and st.message_count:
+                    f.stated = _summary_range(st, summary.chunk_indexes)
             if usable and summary is not None:
-                bad = _summary_crc_problem(fh, size) or _bad_chunk_index(
-                    fh, summary.chunk_indexes, size
-                )
+                bad = crc_bad or _bad_chunk_index(fh, summary.chunk_indexes, size)
                 if bad:
                     self._report(
                         f"{fp}: the summary's chunk index is wrong ({bad}); scanning records"
@@ -363,6 +385,7 @@ class BagSource:
         for cid, ch in summary.channels.items():
             f.channels[cid] = self._channel_info(f.path, ch, schemas.get(ch.schema_id))
         for n, ci in enumerate(sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)):
+            lo, hi = f.allowed(ci.message_start_time, ci.message_end_time)
             f.units.append(
                 _Unit(
                     "chunk",
@@ -371,6 +394,8 @@ class BagSource:
                     ci.message_start_time,
                     ci.message_end_time,
                     n,
+                    lo,
+                    hi,
                 )
             )
         st: Statistics | None = summary.statistics
@@ -387,6 +412,8 @@ class BagSource:
         pos = len(MAGIC)
         seg: _Unit | None = None
         chunk_no = 0
+        lo_ok, hi_ok = f.allowed()  # a loose message record outside this range is damage
+        loose_bad, loose_first, loose_example = 0, -1, -1
         fh.seek(pos)
         while True:
             hdr = fh.read(9)
@@ -408,25 +435,11 @@ class BagSource:
             body_missing = pos + 9 + length > size
             if op == _OP_CHUNK:
                 seg = None
-                body = fh.read(length)
-                recs, problem = _chunk_records(body, length)
-                lo, hi = None, None
-                for rop, rbody in recs:
-                    if rop == _OP_MESSAGE and len(rbody) >= _MSG.size:
-                        cid, _, lt, _ = _MSG.unpack_from(rbody)
-                        counts[cid] += 1
-                        lo = lt if lo is None else min(lo, lt)
-                        hi = lt if hi is None else max(hi, lt)
-                    elif rop == _OP_SCHEMA:
-                        self._parse_schema(f, rbody, schemas, pos)
-                    elif rop == _OP_CHANNEL:
-                        self._parse_channel(f, rbody, schemas, pos)
-                if problem:
-                    self._report(f"{f.path}: chunk {chunk_no} at offset {pos}: {problem}")
-                if lo is not None and hi is not None:
-                    f.units.append(_Unit("chunk", pos, 9 + length, lo, hi, chunk_no))
-                    t_lo = lo if t_lo is None else min(t_lo, lo)
-                    t_hi = hi if t_hi is None else max(t_hi, hi)
+                unit = self._scan_chunk(f, fh.read(length), length, pos, chunk_no, counts, schemas)
+                if unit is not None:
+                    f.units.append(unit)
+                    t_lo = unit.t_start if t_lo is None else min(t_lo, unit.t_start)
+                    t_hi = unit.t_end if t_hi is None else max(t_hi, unit.t_end)
                 chunk_no += 1
                 if body_missing:
                     break
@@ -441,11 +454,17 @@ class BagSource:
             body = fh.read(length)
             if op == _OP_MESSAGE and len(body) >= _MSG.size:
                 cid, _, lt, _ = _MSG.unpack_from(body)
+                if not lo_ok <= lt <= hi_ok:
+                    loose_bad += 1
+                    loose_first = pos if loose_first < 0 else loose_first
+                    loose_example = lt if loose_example < 0 else loose_example
+                    pos += 9 + length
+                    continue
                 counts[cid] += 1
                 t_lo = lt if t_lo is None else min(t_lo, lt)
                 t_hi = lt if t_hi is None else max(t_hi, lt)
                 if seg is None or seg.length > _SEGMENT_BYTES:
-                    seg = _Unit("segment", pos, 0, lt, lt, -1)
+                    seg = _Unit("segment", pos, 0, lt, lt, -1, lo_ok, hi_ok, report_range=False)
                     f.units.append(seg)
                 seg.length = pos + 9 + length - seg.offset
                 seg.t_start, seg.t_end = min(seg.t_start, lt), max(seg.t_end, lt)
@@ -456,8 +475,60 @@ class BagSource:
                 elif op == _OP_CHANNEL:
                     self._parse_channel(f, body, schemas, pos)
             pos += 9 + length
+        if loose_bad:
+            where = f"{f.path}: message records outside chunks (first at offset {loose_first})"
+            self._report(_out_of_range(where, loose_bad, loose_example, lo_ok, hi_ok, "file's"))
         f.counts = counts
         f.t_start, f.t_end = t_lo, t_hi
+
+    def _scan_chunk(
+        self,
+        f: _File,
+        body: bytes,
+        length: int,
+        pos: int,
+        number: int,
+        counts: Counter[int],
+        schemas: dict[int, Schema],
+    ) -> _Unit | None:
+        """Read a chunk met by the record scan: its schemas and channels, the count and time range
+        of its messages whose log times lie in the range it states (header within summary);
+        the others are reported as damage. None if no message is left."""
+        where = f"{f.path}: chunk {number} at offset {pos}"
+        recs, problem, verified = _chunk_records(body, length)
+        found: list[tuple[int, int]] = []  # (channel id, log time)
+        for rop, rbody in recs:
+            if rop == _OP_MESSAGE and len(rbody) >= _MSG.size:
+                cid, _, lt, _ = _MSG.unpack_from(rbody)
+                found.append((cid, lt))
+            elif rop == _OP_SCHEMA:
+                self._parse_schema(f, rbody, schemas, pos)
+            elif rop == _OP_CHANNEL:
+                self._parse_channel(f, rbody, schemas, pos)
+        if problem:
+            self._report(f"{where}: {problem}")
+        lo, hi = _TIMES.unpack_from(body) if len(body) >= _TIMES.size else (1, 0)
+        if lo > hi:
+            lo, hi = 0, _TIME_MAX  # the header's times are damaged: the summary range only
+        elif verified and found and not all(lo <= lt <= hi for _, lt in found):
+            # records vouched for by the chunk's CRC: the header's times are the damage
+            self._report(
+                f"{where}: the chunk header's time range [{lo}, {hi}] ns does not hold its "
+                f"CRC-checked records; the records are read"
+            )
+            lo, hi = 0, _TIME_MAX
+        lo, hi = f.allowed(lo, hi)
+        kept = [(cid, lt) for cid, lt in found if lo <= lt <= hi]
+        if len(kept) < len(found):
+            example = next(lt for _, lt in found if not lo <= lt <= hi)
+            self._report(_out_of_range(where, len(found) - len(kept), example, lo, hi, "chunk's"))
+        if not kept:
+            return None
+        counts.update(cid for cid, _ in kept)
+        times = [lt for _, lt in kept]
+        return _Unit(
+            "chunk", pos, 9 + length, min(times), max(times), number, lo, hi, report_range=False
+        )
 
     def _parse_schema(self, f: _File, body: bytes, schemas: dict[int, Schema], pos: int) -> None:
         try:
@@ -822,7 +893,7 @@ class BagSource:
             if op != _OP_CHUNK:
                 self._report(f"{where}: no chunk record there (opcode {op:#x}); chunk skipped")
                 return [], []
-            buf, problems = _chunk_plain(memoryview(raw)[9 : 9 + length], length)
+            buf, problems, _ = _chunk_plain(memoryview(raw)[9 : 9 + length], length)
         else:
             buf = memoryview(raw)
         out: list[Any] = []
@@ -903,6 +974,15 @@ class BagSource:
             )
         for cid, k in unknown_channels.items():
             self._report(f"{where}: {k} message(s) on unknown channel id {cid}; skipped")
+        if times and (min(times) < u.lo or max(times) > u.hi):
+            # garbage log times (a salvaged record of a damaged chunk): damage, never delivered
+            keep = [k for k, t in enumerate(times) if u.lo <= t <= u.hi]
+            example = next(t for t in times if not u.lo <= t <= u.hi)
+            if u.report_range:
+                k = len(times) - len(keep)
+                self._report(_out_of_range(where, k, example, u.lo, u.hi, "chunk's"))
+            times = [times[k] for k in keep]
+            out = [out[k] for k in keep]
         if not ordered:  # stable: equal times keep file order
             order = sorted(range(len(times)), key=times.__getitem__)
             times = [times[k] for k in order]
@@ -943,28 +1023,43 @@ def _records(buf: memoryview) -> tuple[list[tuple[int, memoryview]], str]:
 
 def _chunk_records(
     body: bytes | memoryview, length: int
-) -> tuple[list[tuple[int, memoryview]], str]:
-    """Records inside a chunk body; salvage what a truncation or corruption left readable."""
-    plain, problems = _chunk_plain(body, length)
+) -> tuple[list[tuple[int, memoryview]], str, bool]:
+    """Records inside a chunk body; salvage what a truncation or corruption left readable.
+    Returns (records, problems met or "", whether the chunk's CRC vouched for the records)."""
+    plain, problems, verified = _chunk_plain(body, length)
     recs, problem = _records(plain)
     if problem:
         problems.append(problem)
     if problems:
         problems.append(f"{sum(1 for op, _ in recs if op == _OP_MESSAGE)} message(s) salvaged")
-    return recs, "; ".join(problems)
+    return recs, "; ".join(problems), verified and not problem
 
 
-def _chunk_plain(body: bytes | memoryview, length: int) -> tuple[memoryview, list[str]]:
-    """The uncompressed records of a chunk body and the problems met (empty if none)."""
+def _out_of_range(where: str, k: int, example: int, lo: int, hi: int, whose: str) -> str:
+    """The damage report of ``k`` message records whose log times lie outside ``[lo, hi]``."""
+    stated = (
+        "the chunk's own time range (chunk index and header) within the summary's"
+        if whose == "chunk's"
+        else "the file's summary time range"
+    )
+    return (
+        f"{where}: {k} message(s) with log times outside {stated}, [{lo}, {hi}] ns "
+        f"(e.g. {example} ns); skipped as damage"
+    )
+
+
+def _chunk_plain(body: bytes | memoryview, length: int) -> tuple[memoryview, list[str], bool]:
+    """The uncompressed records of a chunk body, the problems met (empty if none) and whether
+    the chunk's CRC vouched for them."""
     body = memoryview(body)
     lost = memoryview(b"")
     truncated = len(body) < length
     if len(body) < _CHUNK_FIXED.size:
-        return lost, ["chunk header cut off; chunk lost"]
+        return lost, ["chunk header cut off; chunk lost"], False
     _, _, usize, crc, clen = _CHUNK_FIXED.unpack_from(body)
     p = _CHUNK_FIXED.size
     if p + clen + 8 > len(body):
-        return lost, ["chunk header cut off; chunk lost"]
+        return lost, ["chunk header cut off; chunk lost"], False
     compression = bytes(body[p : p + clen]).decode("ascii", errors="replace")
     p += clen
     (rlen,) = _U64.unpack_from(body, p)
@@ -972,41 +1067,49 @@ def _chunk_plain(body: bytes | memoryview, length: int) -> tuple[memoryview, lis
     data = body[p : p + rlen]
     short = len(data) < rlen
     problems = []
+    verified = False
     if truncated or short:
         problems.append(f"chunk cut off after {len(data)} of {rlen} bytes")
     if usize > _MAX_RECORD:
-        return lost, [f"chunk claims {usize} uncompressed bytes; chunk lost"]
+        return lost, [f"chunk claims {usize} uncompressed bytes; chunk lost"], False
     if compression == "":
         plain, frame_done = data, not short
     elif compression in ("zstd", "lz4"):
         try:
             out, frame_done = _decompress(compression, data)
         except (zstandard.ZstdError, RuntimeError, ValueError, OSError) as exc:
-            return lost, [
-                f"{compression} data cannot be decompressed ({_one_line(exc)}); chunk lost"
-            ]
+            return (
+                lost,
+                [f"{compression} data cannot be decompressed ({_one_line(exc)}); chunk lost"],
+                False,
+            )
         plain = memoryview(out)
     else:
         msg = f"compression {compression!r} is not supported (zstd, lz4, none); chunk lost"
-        return lost, [msg]
+        return lost, [msg], False
     if frame_done:
         # all the records are there (a compressed frame that ended, or complete plain records)
         if crc and zlib.crc32(plain) != crc:
-            return lost, ["CRC mismatch (corrupted chunk); its messages are skipped"]
+            return lost, ["CRC mismatch (corrupted chunk); its messages are skipped"], False
+        verified = crc != 0
         if len(plain) != usize:
             problems.append(f"{len(plain)} bytes instead of the {usize} its header says")
     elif not (short or truncated):
         # corrupt, not cut off: a prefix decoded before the decompressor gave up
         if crc:
-            return lost, [
-                f"{compression} data corrupt after {len(plain)} of {usize} bytes; the chunk's CRC "
-                f"cannot vouch for a part, so its messages are skipped"
-            ]
+            return (
+                lost,
+                [
+                    f"{compression} data corrupt after {len(plain)} of {usize} bytes; the chunk's "
+                    f"CRC cannot vouch for a part, so its messages are skipped"
+                ],
+                False,
+            )
         problems.append(
             f"{compression} data corrupt after {len(plain)} of {usize} bytes (no CRC to check "
             f"the part read)"
         )
-    return plain, problems
+    return plain, problems, verified
 
 
 def _decompress(compression: str, data: memoryview) -> tuple[bytes, bool]:
@@ -1078,6 +1181,15 @@ def _summary_crc_problem(fh: BinaryIO, size: int) -> str:
     covered = fh.read(footer_at + _FOOTER.size - 4 - start)
     actual = zlib.crc32(covered)
     return "" if actual == crc else f"summary CRC {actual:#010x} != {crc:#010x}"
+
+
+def _summary_range(st: Statistics, chunk_indexes: list[Any]) -> tuple[int, int] | None:
+    """The log-time range a summary states: its Statistics joined with its chunk indexes (in
+    rosbag2's own convert_a bag the Statistics start at 1 ms, after a message at 0 that the chunk
+    index holds); None if the statements are inverted."""
+    lo = min([st.message_start_time, *(c.message_start_time for c in chunk_indexes)])
+    hi = max([st.message_end_time, *(c.message_end_time for c in chunk_indexes)])
+    return (lo, hi) if lo <= hi and st.message_start_time <= st.message_end_time else None
 
 
 def _natural_key(p: Path) -> list[Any]:
