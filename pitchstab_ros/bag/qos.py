@@ -10,10 +10,12 @@ rmw enum integers inside a YAML string. :func:`parse_qos_profiles` reads all of 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import yaml
 
+from ..text import first_line
 from .errors import BagError
 
 # RMW_DURATION_INFINITE as rosbag2 writes it (sec, nsec).
@@ -165,6 +167,7 @@ def profiles_to_list(profiles: tuple[QosProfile, ...]) -> list[dict[str, Any]]:
     return [p.to_dict() for p in profiles]
 
 
+@lru_cache(maxsize=64)  # the same few profiles on every topic of every bag written
 def profiles_to_yaml(profiles: tuple[QosProfile, ...]) -> str:
     """Profiles as the YAML string of the MCAP channel metadata ``offered_qos_profiles``.
 
@@ -189,14 +192,23 @@ def parse_qos_profiles(value: object) -> tuple[QosProfile, ...]:
     if value is None or value == "":
         return ()
     if isinstance(value, str):
-        try:
-            value = yaml.safe_load(value)
-        except yaml.YAMLError as exc:
-            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            msg = f"offered_qos_profiles is not YAML ({first})"
-            raise BagError(msg) from None
-        if value is None:
-            return ()
+        return _parse_qos_text(value)
+    return _profiles_from(value)
+
+
+@lru_cache(maxsize=256)  # the same few texts on every channel of every bag read
+def _parse_qos_text(text: str) -> tuple[QosProfile, ...]:
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        msg = f"offered_qos_profiles is not YAML ({first_line(exc)})"
+        raise BagError(msg) from None
+    if value is None:
+        return ()
+    return _profiles_from(value)
+
+
+def _profiles_from(value: object) -> tuple[QosProfile, ...]:
     if not isinstance(value, list):
         msg = f"offered_qos_profiles must be a list of profiles, got {type(value).__name__}"
         raise BagError(msg)
