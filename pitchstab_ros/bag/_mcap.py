@@ -21,46 +21,46 @@ from typing import IO
 import lz4.frame
 import zstandard
 
-MAGIC = b"\x89MCAP0\r\n"
-
-OP_HEADER = 0x01
-OP_FOOTER = 0x02
-OP_SCHEMA = 0x03
-OP_CHANNEL = 0x04
-OP_MESSAGE = 0x05
-OP_CHUNK = 0x06
-OP_MESSAGE_INDEX = 0x07
-OP_CHUNK_INDEX = 0x08
-OP_STATISTICS = 0x0B
-OP_METADATA = 0x0C
-OP_METADATA_INDEX = 0x0D
-OP_SUMMARY_OFFSET = 0x0E
-OP_DATA_END = 0x0F
-
-_MSG = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish
-_REC = struct.Struct("<BQ")
-_U16 = struct.Struct("<H")
-_U32 = struct.Struct("<I")
-_U64 = struct.Struct("<Q")
-_TIME_MAX = 2**64 - 1
+from .mcap_records import (
+    MAGIC,
+    MESSAGE_RECORD,
+    OP_CHANNEL,
+    OP_CHUNK,
+    OP_CHUNK_INDEX,
+    OP_DATA_END,
+    OP_FOOTER,
+    OP_HEADER,
+    OP_MESSAGE,
+    OP_MESSAGE_INDEX,
+    OP_METADATA,
+    OP_METADATA_INDEX,
+    OP_SCHEMA,
+    OP_STATISTICS,
+    OP_SUMMARY_OFFSET,
+    RECORD,
+    TIME_MAX,
+    U16,
+    U32,
+    U64,
+)
 
 
 def _str(s: str) -> bytes:
     b = s.encode("utf-8")
-    return _U32.pack(len(b)) + b
+    return U32.pack(len(b)) + b
 
 
 def _bytes(b: bytes) -> bytes:
-    return _U32.pack(len(b)) + b
+    return U32.pack(len(b)) + b
 
 
 def _map(m: Mapping[str, str]) -> bytes:
     body = b"".join(_str(k) + _str(v) for k, v in m.items())
-    return _U32.pack(len(body)) + body
+    return U32.pack(len(body)) + body
 
 
 def _record(op: int, body: bytes) -> bytes:
-    return _REC.pack(op, len(body)) + body
+    return RECORD.pack(op, len(body)) + body
 
 
 class McapFileWriter:
@@ -104,7 +104,7 @@ class McapFileWriter:
         self._n_metadata = 0
         self._n_chunks = 0
         self._count = 0
-        self._t_min = _TIME_MAX
+        self._t_min = TIME_MAX
         self._t_max = 0
         self._new_chunk()
         self._write(MAGIC)
@@ -118,7 +118,7 @@ class McapFileWriter:
     def _new_chunk(self) -> None:
         self._buf = bytearray()
         self._index: dict[int, list[int]] = {}  # channel -> [t0, off0, t1, off1, ...]
-        self._c_min = _TIME_MAX
+        self._c_min = TIME_MAX
         self._c_max = 0
 
     # -- records -----------------------------------------------------------------------------
@@ -126,7 +126,7 @@ class McapFileWriter:
         """Write a Schema record; returns its id (1, 2, ...)."""
         self._n_schemas += 1
         sid = self._n_schemas
-        rec = _record(OP_SCHEMA, _U16.pack(sid) + _str(name) + _str(encoding) + _bytes(data))
+        rec = _record(OP_SCHEMA, U16.pack(sid) + _str(name) + _str(encoding) + _bytes(data))
         self._schemas.append(rec)
         self._write(rec)
         return sid
@@ -138,8 +138,8 @@ class McapFileWriter:
         self._n_channels += 1
         cid = self._n_channels
         body = (
-            _U16.pack(cid)
-            + _U16.pack(schema_id)
+            U16.pack(cid)
+            + U16.pack(schema_id)
             + _str(topic)
             + _str(message_encoding)
             + _map(metadata)
@@ -154,7 +154,7 @@ class McapFileWriter:
         """Append a Message record (publish time = log time, sequence 0) to the open chunk."""
         buf = self._buf
         off = len(buf)
-        buf += _MSG.pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time, log_time)
+        buf += MESSAGE_RECORD.pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time, log_time)
         buf += data
         idx = self._index.get(channel_id)
         if idx is None:
@@ -177,7 +177,7 @@ class McapFileWriter:
         self._write(rec)
         self._n_metadata += 1
         self._metadata_indexes.append(
-            _record(OP_METADATA_INDEX, _U64.pack(start) + _U64.pack(len(rec)) + _str(name))
+            _record(OP_METADATA_INDEX, U64.pack(start) + U64.pack(len(rec)) + _str(name))
         )
 
     def _flush_chunk(self) -> None:
@@ -198,15 +198,15 @@ class McapFileWriter:
         self._t_min = min(self._t_min, self._c_min)
         self._t_max = max(self._t_max, self._c_max)
         head = (
-            _U64.pack(self._c_min)
-            + _U64.pack(self._c_max)
-            + _U64.pack(len(records))
-            + _U32.pack(crc)
+            U64.pack(self._c_min)
+            + U64.pack(self._c_max)
+            + U64.pack(len(records))
+            + U32.pack(crc)
             + _str(self._compression)
-            + _U64.pack(len(payload))
+            + U64.pack(len(payload))
         )
         chunk_start = self._pos
-        self._write(_REC.pack(OP_CHUNK, len(head) + len(payload)))
+        self._write(RECORD.pack(OP_CHUNK, len(head) + len(payload)))
         self._write(head)
         self._write(payload)
         chunk_len = self._pos - chunk_start
@@ -216,22 +216,22 @@ class McapFileWriter:
             flat = self._index[cid]
             entries = struct.pack(f"<{len(flat)}Q", *flat)
             offsets.append((cid, self._pos))
-            self._write(_record(OP_MESSAGE_INDEX, _U16.pack(cid) + _bytes(entries)))
+            self._write(_record(OP_MESSAGE_INDEX, U16.pack(cid) + _bytes(entries)))
         index_len = self._pos - index_start
-        off_map = b"".join(_U16.pack(c) + _U64.pack(o) for c, o in offsets)
+        off_map = b"".join(U16.pack(c) + U64.pack(o) for c, o in offsets)
         self._chunk_indexes.append(
             _record(
                 OP_CHUNK_INDEX,
-                _U64.pack(self._c_min)
-                + _U64.pack(self._c_max)
-                + _U64.pack(chunk_start)
-                + _U64.pack(chunk_len)
-                + _U32.pack(len(off_map))
+                U64.pack(self._c_min)
+                + U64.pack(self._c_max)
+                + U64.pack(chunk_start)
+                + U64.pack(chunk_len)
+                + U32.pack(len(off_map))
                 + off_map
-                + _U64.pack(index_len)
+                + U64.pack(index_len)
                 + _str(self._compression)
-                + _U64.pack(len(payload))
-                + _U64.pack(len(records)),
+                + U64.pack(len(payload))
+                + U64.pack(len(records)),
             )
         )
         self._n_chunks += 1
@@ -241,7 +241,7 @@ class McapFileWriter:
     def finish(self) -> None:
         """Close the last chunk, write DataEnd, the summary section and the footer."""
         self._flush_chunk()
-        self._write(_record(OP_DATA_END, _U32.pack(0)))
+        self._write(_record(OP_DATA_END, U32.pack(0)))
         summary_start = self._pos
         summary = bytearray()
         groups: list[tuple[int, int, int]] = []
@@ -254,18 +254,18 @@ class McapFileWriter:
                 summary.extend(r)
             groups.append((op, start, summary_start + len(summary) - start))
 
-        counts = b"".join(_U16.pack(c) + _U64.pack(n) for c, n in self._channel_counts.items())
+        counts = b"".join(U16.pack(c) + U64.pack(n) for c, n in self._channel_counts.items())
         stats = _record(
             OP_STATISTICS,
-            _U64.pack(self._count)
-            + _U16.pack(self._n_schemas)
-            + _U32.pack(self._n_channels)
-            + _U32.pack(0)  # attachments
-            + _U32.pack(self._n_metadata)
-            + _U32.pack(self._n_chunks)
-            + _U64.pack(self._t_min if self._count else 0)
-            + _U64.pack(self._t_max if self._count else 0)
-            + _U32.pack(len(counts))
+            U64.pack(self._count)
+            + U16.pack(self._n_schemas)
+            + U32.pack(self._n_channels)
+            + U32.pack(0)  # attachments
+            + U32.pack(self._n_metadata)
+            + U32.pack(self._n_chunks)
+            + U64.pack(self._t_min if self._count else 0)
+            + U64.pack(self._t_max if self._count else 0)
+            + U32.pack(len(counts))
             + counts,
         )
         group(OP_SCHEMA, self._schemas)
@@ -276,14 +276,14 @@ class McapFileWriter:
         summary_offset_start = summary_start + len(summary)
         for op, start, length in groups:
             summary.extend(
-                _record(OP_SUMMARY_OFFSET, bytes([op]) + _U64.pack(start) + _U64.pack(length))
+                _record(OP_SUMMARY_OFFSET, bytes([op]) + U64.pack(start) + U64.pack(length))
             )
         footer_head = (
-            _REC.pack(OP_FOOTER, 20) + _U64.pack(summary_start) + _U64.pack(summary_offset_start)
+            RECORD.pack(OP_FOOTER, 20) + U64.pack(summary_start) + U64.pack(summary_offset_start)
         )
         crc = zlib.crc32(footer_head, zlib.crc32(summary))
         self._write(summary)
-        self._write(footer_head + _U32.pack(crc))
+        self._write(footer_head + U32.pack(crc))
         self._write(MAGIC)
 
     @property

@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from ..yamlfile import YamlFileError, read_yaml
 from .errors import BagError
 from .qos import QosProfile, parse_qos_profiles, profiles_to_list
 
@@ -140,14 +141,9 @@ def load_metadata(path: Path) -> BagInfo:
         If the file is not YAML or not rosbag2 metadata; the message names the file and key.
     """
     try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        msg = f"{path}: cannot read ({exc})"
-        raise BagError(msg) from None
-    except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        msg = f"{path}: not YAML ({first})"
-        raise BagError(msg) from None
+        raw = read_yaml(path, "rosbag2 metadata")
+    except YamlFileError as exc:
+        raise BagError(str(exc)) from None
     return parse_metadata(raw, str(path))
 
 

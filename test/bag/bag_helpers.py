@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# Real bags written by rosbag2 itself, copied unchanged from ../shared/interop/rosbag2 (see
-# test/data/rosbag2/PROVENANCE.md), so a clean clone tests them without the shared folder.
+# Real bags written by rosbag2 itself, copied unchanged into test/data/rosbag2 (where they come
+# from: test/data/rosbag2/PROVENANCE.md).
 INTEROP = Path(__file__).resolve().parents[1] / "data" / "rosbag2"
 
 # Bags of topics (directories and bare files) and the one negative case.

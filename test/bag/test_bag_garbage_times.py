@@ -243,3 +243,24 @@ def test_random_garbage_times_never_delivered(tmp_path: Path) -> None:
         if not cut:
             assert set(got) == set(range(N)) - hit
             assert any("outside" in d for d in src.damage)
+
+
+def test_undecodable_cdr_in_a_chunk_without_crc_is_not_delivered_raw(tmp_path: Path) -> None:
+    """No CRC vouches for the chunk: a record whose CDR does not decode (a broken encapsulation
+    header, a cut body) is damage even for raw readers (the replay copies what it reads raw
+    into its output bag, which must read back); the others come out unchanged."""
+    f = write_plain_mcap(tmp_path / "b.mcap", crcs=False)
+    chunks = chunk_indexes(f)
+    raw = bytearray(f.read_bytes())
+    recs = message_offsets(raw, *chunk_records_span(raw, chunks[1]))
+    at, t = recs[3]
+    raw[at + REC + MSG_HEAD + 1] = 0x7F  # encapsulation kind 0x007f: not CDR
+    f.write_bytes(bytes(raw))
+    src = open_bag(f)
+    got = [(lt, bytes(d)) for lt, _, d in src.raw_messages()]
+    assert [lt for lt, _ in got] == [T0 + i * DT for i in range(N) if i != index_of(t)]
+    assert all(d == cdr(float(index_of(lt))) for lt, d in got)
+    where = f"{f}: chunk 1 at offset {chunks[1].chunk_start_offset}"
+    assert any(where in d and "could not be decoded" in d for d in src.damage), src.damage
+    raw_msgs = list(open_bag(f).messages(decode=False))
+    assert [m.log_time_ns for m in raw_msgs] == [lt for lt, _ in got]

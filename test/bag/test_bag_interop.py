@@ -1,4 +1,4 @@
-"""Every bag rosbag2 itself wrote (../shared/interop/rosbag2, PROVENANCE.md) through open_bag.
+"""Every bag rosbag2 itself wrote (test/data/rosbag2/PROVENANCE.md) through open_bag.
 
 Expected values come from independent sources: the bag's metadata.yaml read with PyYAML, the MCAP
 summary read with the ``mcap`` library (Statistics, channels, schemas), and the messages decoded

@@ -1,7 +1,8 @@
 """BagWriter -> read back by open_bag, by rosbags' AnyReader, by the mcap library, by rclpy.
 
 The expected values are the inputs given to make_message (field specs below), rosbag2's own
-files in ../shared/interop/rosbag2 (metadata layout, RIHS01 hashes) and rclpy's serializer.
+files in test/data/rosbag2 (see its PROVENANCE.md; metadata layout, RIHS01 hashes) and rclpy's
+serializer.
 """
 
 from __future__ import annotations

@@ -87,3 +87,12 @@ def test_garbage_times_in_a_salvaged_chunk_never_reach_the_monitor(
     hits = [d for d in s.damage if "outside" in d and "3 message(s)" in d]
     assert len(hits) == 1 and mcap.name in hits[0] and "chunk" in hits[0], s.damage
     assert fuzz_replay.check_output(tmp_path / "out") == ""
+
+
+def test_found_by_the_fuzz(inputs: list[Path], tmp_path: Path) -> None:
+    """Cases the fuzz once failed, kept: seed 1274412822 case 509 (a 17.6 kB range cut out of
+    the uncompressed bag: the salvaged chunk held a record with a broken CDR header, which the
+    replay copied into an output bag that rosbags could not read back)."""
+    for seed, number in ((1274412822, 509),):
+        case = fuzz_replay.run_case(inputs, tmp_path, seed, number)
+        assert not case.failure, fuzz_replay.describe(case, seed)
