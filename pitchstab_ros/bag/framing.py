@@ -18,22 +18,24 @@ from .mcap_records import CHUNK_HEAD, MAX_RECORD, MESSAGE_RECORD, OP_MESSAGE, RE
 
 _EMPTY = memoryview(b"")
 
-# (messages, other records, short message records, problem): see frame()
-Framed = tuple[list[tuple[int, Any, memoryview]], list[tuple[int, int, int]], int, str]
+# (messages, other records, short message records, records on unnamed channels, problem)
+Framed = tuple[list[tuple[int, Any, memoryview]], list[tuple[int, int, int]], int, int, str]
+_UNNAMED = object()
 
 
-def frame(buf: memoryview, names: dict[int, str] | None = None) -> Framed:
+def frame(buf: memoryview, names: dict[int, Any] | None = None) -> Framed:
     """Split a byte run into records; stop at the first incomplete one.
 
     Returns ``(messages, others, short, problem)``: per message record ``(log time, channel
-    id, data)``, or with ``names`` (channel id -> topic) ``(log time, topic, data)`` of the
-    records on those channels only (the replay's path: one pass, no second list); per other
-    record ``(opcode, body start, body end)``; the number of message records too short for their
-    header; why framing stopped early ("" if it did not).
+    id, data)``, or with ``names`` (channel id -> topic, channel ...; None for a channel to skip)
+    ``(log time, name, data)`` of the records on the named channels only (the readers' path: one
+    pass, no list of the records they skip); per other record ``(opcode, body start, body
+    end)``; the number of message records too short for their header; the number on channel ids
+    ``names`` lacks; why framing stopped early ("" if it did not).
     """
     messages: list[tuple[int, Any, memoryview]] = []
     others: list[tuple[int, int, int]] = []
-    short = 0
+    short = unnamed = 0
     rec_unpack, whole_unpack = RECORD.unpack_from, MESSAGE_RECORD.unpack_from
     whole = MESSAGE_RECORD.size
     add = messages.append
@@ -46,16 +48,12 @@ def frame(buf: memoryview, names: dict[int, str] | None = None) -> Framed:
             op, length = rec_unpack(buf, pos)
         else:
             problem = f"{n - pos} trailing byte(s) at record offset {pos} are not a record"
-            return messages, others, short, problem
+            return messages, others, short, unnamed, problem
         end = pos + 9 + length
         if end > n:
             lost = " (a message is lost)" if op == OP_MESSAGE else ""
-            return (
-                messages,
-                others,
-                short,
-                f"record at offset {pos} (opcode {op:#x}) is cut off{lost}",
-            )
+            problem = f"record at offset {pos} (opcode {op:#x}) is cut off{lost}"
+            return messages, others, short, unnamed, problem
         if op != OP_MESSAGE:
             others.append((op, pos + 9, end))
         elif pos + whole > end:
@@ -63,11 +61,13 @@ def frame(buf: memoryview, names: dict[int, str] | None = None) -> Framed:
         elif name_of is None:
             add((lt, cid, buf[pos + whole : end]))
         else:
-            name = name_of(cid)
-            if name is not None:
+            name = name_of(cid, _UNNAMED)
+            if name is _UNNAMED:
+                unnamed += 1
+            elif name is not None:
                 add((lt, name, buf[pos + whole : end]))
         pos = end
-    return messages, others, short, ""
+    return messages, others, short, unnamed, ""
 
 
 def chunk_plain(body: bytes | memoryview, length: int) -> tuple[memoryview, list[str], bool]:

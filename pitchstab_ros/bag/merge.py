@@ -127,17 +127,16 @@ def load_unit(
     fails: Counter[str] = Counter()
     first_err: dict[str, str] = {}
     out: list[Any]
+    mine = {c: ch if wanted is None or ch.topic in wanted else None for c, ch in channels.items()}
     if mode == "tuple":
-        topic_of = {
-            c: ch.topic for c, ch in channels.items() if wanted is None or ch.topic in wanted
-        }
-        out, _, short, problem = frame(buf, topic_of)
+        topic_of = {c: ch.topic if ch is not None else None for c, ch in mine.items()}
+        out, _, short, unnamed, problem = frame(buf, topic_of)
         if not verified:
             out = _decodable(out, channels, fails, first_err, lambda m: (m[1], m[2]))
         times = [m[0] for m in out]
     else:
-        messages, _, short, problem = frame(buf)
-        times, out = _messages(messages, channels, wanted, mode, undecodable, fails, first_err)
+        framed, _, short, unnamed, problem = frame(buf, mine)
+        times, out = _messages(framed, mode, undecodable, fails, first_err)
         if not verified and mode == "raw":
             out = _decodable(out, channels, fails, first_err, lambda m: (m.topic, m.data))
             times = [m.log_time_ns for m in out]
@@ -147,9 +146,9 @@ def load_unit(
     if problem:
         problems.append(problem)
     unknown: Counter[int] = Counter()
-    if problems or fails or not verified or mode != "tuple":
-        # damage, or no CRC to rule it out: count what the fast path does not look at
-        messages = frame(buf)[0] if mode == "tuple" else messages
+    if problems or fails or unnamed or not verified:
+        # damage, or no CRC to rule it out: count what the first pass did not look at
+        messages = frame(buf)[0]
         unknown.update(c for _, c, _ in messages if c not in channels)
         if problems:
             problems.append(f"{len(messages)} message(s) salvaged")
@@ -177,25 +176,19 @@ def load_unit(
 
 
 def _messages(
-    messages: list[tuple[int, Any, memoryview]],
-    channels: dict[int, Any],
-    wanted: set[str] | None,
+    framed: list[tuple[int, Any, memoryview]],
     mode: str,
     undecodable: dict[str, str],
     fails: Counter[str],
     first_err: dict[str, str],
 ) -> tuple[list[int], list[BagMessage]]:
-    """The BagMessages of framed message records (decoded in mode "decode")."""
+    """The BagMessages of framed message records ``(log time, ChannelInfo, data)`` (decoded in
+    mode "decode")."""
     decode = mode == "decode"
     times: list[int] = []
     out: list[BagMessage] = []
-    for lt, cid, data in messages:
-        ch = channels.get(cid)
-        if ch is None:
-            continue
+    for lt, ch, data in framed:
         topic = ch.topic
-        if wanted is not None and topic not in wanted:
-            continue
         if not decode:
             msg = None
         elif topic in undecodable or ch.decoder.typestore is None:

@@ -226,7 +226,7 @@ class FileOpener:
         the others are reported as damage. None if no message is left."""
         where = f"{f.path}: chunk {number} at offset {pos}"
         plain, problems, verified = chunk_plain(body, length)
-        messages, others, short, problem = frame(plain)
+        messages, others, short, _, problem = frame(plain)
         for op, start, end in others:
             self._parse_definition(f, op, plain[start:end], schemas, pos)
         if problem:

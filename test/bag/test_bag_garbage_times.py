@@ -264,3 +264,30 @@ def test_undecodable_cdr_in_a_chunk_without_crc_is_not_delivered_raw(tmp_path: P
     assert any(where in d and "could not be decoded" in d for d in src.damage), src.damage
     raw_msgs = list(open_bag(f).messages(decode=False))
     assert [m.log_time_ns for m in raw_msgs] == [lt for lt, _ in got]
+
+
+def test_messages_of_an_unreadable_channel_record_are_reported(tmp_path: Path) -> None:
+    """No summary (cut off) and the /altitude channel record damaged: that channel is unknown,
+    its messages are reported as on an unknown channel id (in every reading mode), the other
+    topic is read whole."""
+    f = write_numbered(tmp_path / "b")
+    raw = bytearray(f.read_bytes()[:-100])
+    pos = 8
+    while (
+        True
+    ):  # the first Channel record of the data section (our writer: /velocity, then /altitude)
+        op, length = struct.unpack_from("<BQ", raw, pos)
+        if op == 4 and b"/altitude" in raw[pos : pos + REC + length]:
+            break
+        pos += REC + length
+    raw[pos + REC + 8] = 0xFF  # the topic name is no longer UTF-8
+    f.write_bytes(bytes(raw))
+    for read in ("decode", "raw", "tuple"):
+        src = open_bag(tmp_path / "b")
+        if read == "tuple":
+            times = [t for t, _, _ in src.raw_messages()]
+        else:
+            times = [m.log_time_ns for m in src.messages(decode=read == "decode")]
+        assert times == [T0 + i * DT for i in range(1, N, 2)]
+        assert any("unreadable channel record" in d for d in src.damage)
+        assert any("on unknown channel id" in d for d in src.damage), (read, src.damage)
