@@ -30,7 +30,7 @@ from pitchstab_ros.replay import ReplayOptions, ns_to_seconds, replay_bag
 from pitchstab_ros.replay.cli import main
 
 # docs/interface.md "Outputs": topic -> (type, reliability, durability, depth)
-DESIGN_OUTPUTS = {
+CONTRACT_OUTPUTS = {
     "/pitchstab_monitor/warning": (
         "diagnostic_msgs/msg/DiagnosticStatus",
         "reliable",
@@ -73,7 +73,7 @@ def test_cli_writes_output_bag_with_the_node_topics(flight_bag: Path, tmp_path: 
     src, res = open_bag(flight_bag), open_bag(out)
     assert res.damage == [] and res.undecodable_topics == {}
     topics = {t.name: t for t in res.topics}
-    for name, (msgtype, rel, dur, depth) in DESIGN_OUTPUTS.items():
+    for name, (msgtype, rel, dur, depth) in CONTRACT_OUTPUTS.items():
         t = topics[name]
         assert t.msgtype == msgtype
         (q,) = t.qos_profiles
@@ -246,7 +246,7 @@ def test_no_inputs_writes_only_the_outputs(flight_bag: Path, tmp_path: Path) -> 
     assert (
         main([str(flight_bag), "--params", str(VEHICLE), "-o", str(out), "--no-inputs", "-q"]) == 0
     )
-    assert {t.name for t in open_bag(out).topics} == set(DESIGN_OUTPUTS)
+    assert {t.name for t in open_bag(out).topics} == set(CONTRACT_OUTPUTS)
 
 
 def test_report_is_written(flight_bag: Path, tmp_path: Path) -> None:
