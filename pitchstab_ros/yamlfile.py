@@ -16,6 +16,10 @@ from .text import first_line
 
 __all__ = ["YamlFileError", "read_yaml"]
 
+# libyaml's loader where PyYAML was built with it (the wheels are): the same safe schema, and
+# about 60 % of a replay's fixed cost per bag was pure-Python YAML parsing.
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 
 class YamlFileError(ValueError):
     """A YAML file that cannot be read or parsed; the message names the file and the place."""
@@ -33,7 +37,7 @@ def read_yaml(path: str | Path, what: str = "file") -> Any:
     except (OSError, UnicodeDecodeError) as exc:
         raise YamlFileError(f"{p}: cannot read the {what} ({first_line(exc)})") from None
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_LOADER)  # a safe loader (no arbitrary objects)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
