@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -48,6 +49,30 @@ from .model import ChannelInfo, File, Unit, out_of_range
 SEGMENT_BYTES = 1 << 20  # loose (unchunked) messages are read back in segments of ~1 MiB
 
 MakeChannel = Callable[[Path, Channel, Schema | None], ChannelInfo]
+
+
+@dataclass
+class _Scan:
+    """The running state of one record scan: the offset of the next record, what was found so
+    far, and the loose message records found outside the file's range ``[lo_ok, hi_ok]`` ns."""
+
+    lo_ok: int
+    hi_ok: int
+    pos: int = len(MAGIC)
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    counts: Counter[int] = field(default_factory=Counter)
+    t_lo: int | None = None
+    t_hi: int | None = None
+    seg: Unit | None = None
+    chunk_no: int = 0
+    loose_bad: int = 0
+    loose_first: int = -1
+    loose_example: int = -1
+
+    def seen(self, t0: int, t1: int) -> None:
+        """Widen the log-time range of the messages counted to ``[t0, t1]`` ns."""
+        self.t_lo = t0 if self.t_lo is None else min(self.t_lo, t0)
+        self.t_hi = t1 if self.t_hi is None else max(self.t_hi, t1)
 
 
 class FileOpener:
@@ -139,77 +164,92 @@ class FileOpener:
 
     def _scan(self, f: File, fh: BinaryIO, size: int) -> None:
         """Walk the records of a file without a usable summary; build units, count messages."""
-        schemas: dict[int, Schema] = {}
-        counts: Counter[int] = Counter()
-        t_lo, t_hi = None, None
-        pos = len(MAGIC)
-        seg: Unit | None = None
-        chunk_no = 0
         lo_ok, hi_ok = f.allowed()  # a loose message record outside this range is damage
-        loose_bad, loose_first, loose_example = 0, -1, -1
-        fh.seek(pos)
-        while True:
-            hdr = fh.read(9)
-            if len(hdr) < 9:
-                if hdr or pos < size:
-                    self._report(f"{f.path}: file ends inside a record header at offset {pos}")
-                else:
-                    self._report(f"{f.path}: file ends at offset {pos} without a footer")
-                break
-            op, length = RECORD.unpack(hdr)
-            if length > MAX_RECORD:
-                self._report(
-                    f"{f.path}: record at offset {pos} claims {length} bytes (opcode {op:#x}); "
-                    f"the rest of the file ({size - pos} bytes) cannot be framed and is skipped"
-                )
-                break
-            if op in (OP_FOOTER, OP_DATA_END):
-                break
-            body_missing = pos + 9 + length > size
-            if op == OP_CHUNK:
-                seg = None
-                unit = self._scan_chunk(f, fh.read(length), length, pos, chunk_no, counts, schemas)
-                if unit is not None:
-                    f.units.append(unit)
-                    t_lo = unit.t_start if t_lo is None else min(t_lo, unit.t_start)
-                    t_hi = unit.t_end if t_hi is None else max(t_hi, unit.t_end)
-                chunk_no += 1
-                if body_missing:
-                    break
-                pos += 9 + length
-                continue
+        s = _Scan(lo_ok, hi_ok)
+        fh.seek(s.pos)
+        while self._scan_record(f, fh, size, s):
+            pass
+        if s.loose_bad:
+            where = f"{f.path}: message records outside chunks (first at offset {s.loose_first})"
+            self._report(out_of_range(where, s.loose_bad, s.loose_example, lo_ok, hi_ok, "file's"))
+        f.counts = s.counts
+        f.t_start, f.t_end = s.t_lo, s.t_hi
+
+    def _scan_record(self, f: File, fh: BinaryIO, size: int, s: _Scan) -> bool:
+        """Read the record at ``s.pos`` and move past it; False when the scan stops there (end
+        of data, footer, or a record that cannot be framed or is cut by the end of the file)."""
+        head = self._record_header(f, fh, size, s.pos)
+        if head is None:
+            return False
+        op, length = head
+        if op in (OP_FOOTER, OP_DATA_END):
+            return False
+        body_missing = s.pos + 9 + length > size
+        if op == OP_CHUNK:
+            self._scan_chunk_record(f, fh.read(length), length, s)
             if body_missing:
-                self._report(
-                    f"{f.path}: file ends inside a record (opcode {op:#x}) at offset {pos}"
-                    + (" ; that message is lost" if op == OP_MESSAGE else "")
-                )
-                break
+                return False
+        elif body_missing:
+            self._report(
+                f"{f.path}: file ends inside a record (opcode {op:#x}) at offset {s.pos}"
+                + (" ; that message is lost" if op == OP_MESSAGE else "")
+            )
+            return False
+        else:
             body = fh.read(length)
             if op == OP_MESSAGE and len(body) >= MESSAGE_HEAD.size:
-                cid, _, lt, _ = MESSAGE_HEAD.unpack_from(body)
-                if not lo_ok <= lt <= hi_ok:
-                    loose_bad += 1
-                    loose_first = pos if loose_first < 0 else loose_first
-                    loose_example = lt if loose_example < 0 else loose_example
-                    pos += 9 + length
-                    continue
-                counts[cid] += 1
-                t_lo = lt if t_lo is None else min(t_lo, lt)
-                t_hi = lt if t_hi is None else max(t_hi, lt)
-                if seg is None or seg.length > SEGMENT_BYTES:
-                    seg = Unit("segment", pos, 0, lt, lt, -1, lo_ok, hi_ok, report_range=False)
-                    f.units.append(seg)
-                seg.length = pos + 9 + length - seg.offset
-                seg.t_start, seg.t_end = min(seg.t_start, lt), max(seg.t_end, lt)
+                self._scan_message(f, body, length, s)
             else:
-                seg = None if op not in (OP_SCHEMA, OP_CHANNEL) else seg
-                self._parse_definition(f, op, body, schemas, pos)
-            pos += 9 + length
-        if loose_bad:
-            where = f"{f.path}: message records outside chunks (first at offset {loose_first})"
-            self._report(out_of_range(where, loose_bad, loose_example, lo_ok, hi_ok, "file's"))
-        f.counts = counts
-        f.t_start, f.t_end = t_lo, t_hi
+                s.seg = None if op not in (OP_SCHEMA, OP_CHANNEL) else s.seg
+                self._parse_definition(f, op, body, s.schemas, s.pos)
+        s.pos += 9 + length
+        return True
+
+    def _record_header(self, f: File, fh: BinaryIO, size: int, pos: int) -> tuple[int, int] | None:
+        """The opcode and length of the record at ``pos``; None (reported) if the file ends
+        inside its header or it claims more bytes than a record may have."""
+        hdr = fh.read(9)
+        if len(hdr) < 9:
+            if hdr or pos < size:
+                self._report(f"{f.path}: file ends inside a record header at offset {pos}")
+            else:
+                self._report(f"{f.path}: file ends at offset {pos} without a footer")
+            return None
+        op, length = RECORD.unpack(hdr)
+        if length > MAX_RECORD:
+            self._report(
+                f"{f.path}: record at offset {pos} claims {length} bytes (opcode {op:#x}); "
+                f"the rest of the file ({size - pos} bytes) cannot be framed and is skipped"
+            )
+            return None
+        return op, length
+
+    def _scan_chunk_record(self, f: File, body: bytes, length: int, s: _Scan) -> None:
+        """Add the chunk record at ``s.pos`` (its unit, counts and times) to the scan; it ends
+        the current segment of loose messages."""
+        s.seg = None
+        unit = self._scan_chunk(f, body, length, s.pos, s.chunk_no, s.counts, s.schemas)
+        if unit is not None:
+            f.units.append(unit)
+            s.seen(unit.t_start, unit.t_end)
+        s.chunk_no += 1
+
+    def _scan_message(self, f: File, body: bytes, length: int, s: _Scan) -> None:
+        """Count the loose message record at ``s.pos`` and add it to the current segment (a new
+        one past ``SEGMENT_BYTES``); one whose log time is outside the file's range is damage."""
+        cid, _, lt, _ = MESSAGE_HEAD.unpack_from(body)
+        if not s.lo_ok <= lt <= s.hi_ok:
+            s.loose_bad += 1
+            s.loose_first = s.pos if s.loose_first < 0 else s.loose_first
+            s.loose_example = lt if s.loose_example < 0 else s.loose_example
+            return
+        s.counts[cid] += 1
+        s.seen(lt, lt)
+        if s.seg is None or s.seg.length > SEGMENT_BYTES:
+            s.seg = Unit("segment", s.pos, 0, lt, lt, -1, s.lo_ok, s.hi_ok, report_range=False)
+            f.units.append(s.seg)
+        s.seg.length = s.pos + 9 + length - s.seg.offset
+        s.seg.t_start, s.seg.t_end = min(s.seg.t_start, lt), max(s.seg.t_end, lt)
 
     def _scan_chunk(
         self,

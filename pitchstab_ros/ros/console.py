@@ -349,16 +349,42 @@ def render(
     With ``height`` (terminal lines) the warnings log shrinks, then the inputs panel goes, so the
     whole frame (and the progress bar) stays on screen.
     """
-    s = state.current_status
+    show_inputs, log_rows = _fit(state, progress is not None, log_rows, height)
+    parts: list[RenderableType] = [_header_panel(state), _top_row(state)]
+    if show_inputs:
+        parts.append(Panel(_inputs_table(state), title="inputs (/diagnostics)", title_align="left"))
+    parts.append(
+        Panel(
+            _log_table(state, log_rows),
+            title=f"warnings ({len(state.timeline)})",
+            title_align="left",
+        )
+    )
+    if progress is not None:
+        parts.append(progress)
+    return Group(*parts)
+
+
+def _fit(
+    state: WatchState, with_progress: bool, log_rows: int, height: int | None
+) -> tuple[bool, int]:
+    """Whether the inputs panel is shown, and how many warnings the log shows, for a terminal of
+    ``height`` lines (None: no limit; the log shows ``log_rows``)."""
     n_inputs = sum(1 for n in state.diagnostics if not n.endswith(": stability"))
     show_inputs = n_inputs > 0
     if height is not None:
-        avail = height - (4 + 9 + 3 + (1 if progress is not None else 0))  # fixed parts
+        avail = height - (4 + 9 + 3 + (1 if with_progress else 0))  # fixed parts
         if show_inputs and avail - (2 + n_inputs) >= 3:
             avail -= 2 + n_inputs
         else:
             show_inputs = False
         log_rows = max(1, min(log_rows, avail))
+    return show_inputs, log_rows
+
+
+def _header_panel(state: WatchState) -> Panel:
+    """The top panel: the latched level and sentence under the status name (or a wait line)."""
+    s = state.current_status
     if s is None:
         head = Text(f"waiting for /{state.monitor.lstrip('/')}/warning …", style="dim")
         title = Text(state.monitor)
@@ -367,11 +393,21 @@ def render(
             (f" {level_name(s.level)} ", LEVEL_STYLE.get(s.level, "bold")), "  ", s.message
         )
         title = Text(s.name)
-    header = Panel(head, title=title, title_align="left", border_style=_border(state.level))
+    return Panel(head, title=title, title_align="left", border_style=_border(state.level))
 
-    flight = Table.grid(padding=(0, 2))
-    flight.add_column(style="dim")
-    flight.add_column(justify="right")
+
+def _key_value_grid() -> Table:
+    """A two-column grid: dim names, right-aligned values."""
+    grid = Table.grid(padding=(0, 2))
+    grid.add_column(style="dim")
+    grid.add_column(justify="right")
+    return grid
+
+
+def _flight_table(state: WatchState) -> Table:
+    """Time (s), altitude (m), speed (m/s), regime, damping ratios and envelope rate (1/s)."""
+    s = state.current_status
+    flight = _key_value_grid()
     t_txt = f"{state.clock:,.1f} s (sim)" if state.clock is not None else "—"
     flight.add_row("time", t_txt)
     flight.add_row("altitude", fmt_altitude(state.altitude))
@@ -381,25 +417,36 @@ def render(
     flight.add_row("damping ratio b/2√c", fmt_number(state.value("damping_ratio")))
     flight.add_row("effective damping r/√c", fmt_number(state.value("effective_damping_ratio"), 4))
     flight.add_row("envelope rate r", _unit(fmt_number(state.value("envelope_rate"), 4), "1/s"))
+    return flight
 
-    fc = Table.grid(padding=(0, 2))
-    fc.add_column(style="dim")
-    fc.add_column(justify="right")
+
+def _forecast_table(state: WatchState) -> Table:
+    """The critical altitude (m) in its three forms, the time to reach it (s), the envelope ratio
+    at the horizon."""
+    fc = _key_value_grid()
     crit = state.value("critical_altitude_m")
     fc.add_row("critical altitude", fmt_altitude(crit) if math.isfinite(crit) else "none ahead")
     fc.add_row("  paper's form", fmt_altitude(state.value("critical_altitude_paper_m")))
     fc.add_row("  Allen ln(4k1)", fmt_altitude(state.value("critical_altitude_allen_m")))
     fc.add_row("time to reach it", fmt_seconds(state.value("time_to_critical_s")))
     fc.add_row("envelope ratio at horizon", fmt_number(state.value("envelope_ratio_at_horizon")))
+    return fc
 
+
+def _top_row(state: WatchState) -> Table:
+    """The flight and forecast panels side by side."""
     top = Table.grid(expand=True, padding=(0, 1))
     top.add_column(ratio=1)
     top.add_column(ratio=1)
     top.add_row(
-        Panel(flight, title="flight", title_align="left", height=9),
-        Panel(fc, title="forecast", title_align="left", height=9),
+        Panel(_flight_table(state), title="flight", title_align="left", height=9),
+        Panel(_forecast_table(state), title="forecast", title_align="left", height=9),
     )
+    return top
 
+
+def _inputs_table(state: WatchState) -> Table:
+    """One row per input diagnostic (not the stability one): name, level, message."""
     inputs = Table(box=None, expand=True, show_header=False, padding=(0, 1))
     inputs.add_column(no_wrap=True)
     inputs.add_column(no_wrap=True)
@@ -409,7 +456,11 @@ def render(
             continue
         short = name.split(":", 1)[-1].strip()
         inputs.add_row(short, Text(level_name(d.level), LEVEL_STYLE.get(d.level, "")), d.message)
+    return inputs
 
+
+def _log_table(state: WatchState, log_rows: int) -> Table:
+    """The last ``log_rows`` warning events: time, level, altitude, reason and sentence."""
     log = Table(box=None, expand=True, padding=(0, 1))
     log.add_column("time", no_wrap=True)
     log.add_column("level", no_wrap=True)
@@ -422,13 +473,7 @@ def render(
             fmt_altitude(e.altitude),
             Text.assemble(e.reason or "-", ("  " + e.message, "dim")),
         )
-    parts: list[RenderableType] = [header, top]
-    if show_inputs:
-        parts.append(Panel(inputs, title="inputs (/diagnostics)", title_align="left"))
-    parts.append(Panel(log, title=f"warnings ({len(state.timeline)})", title_align="left"))
-    if progress is not None:
-        parts.append(progress)
-    return Group(*parts)
+    return log
 
 
 def _unit(text: str, unit: str) -> str:
