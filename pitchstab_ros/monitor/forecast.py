@@ -47,7 +47,7 @@ class ForecastGrid:
     """The forecast's time grid: ``tau`` (s from now, read-only), ``unit`` (0..1), and the
     point ``i_lead`` at the scoring lead ``lead`` = min(horizon, 1 s)."""
 
-    __slots__ = ("horizon_s", "i_lead", "lead", "tau", "unit")
+    __slots__ = ("_coef", "horizon_s", "i_lead", "lead", "powers", "tau", "unit")
 
     def __init__(self, horizon_s: float, points: int) -> None:
         tau = np.linspace(0.0, horizon_s, points)
@@ -58,6 +58,9 @@ class ForecastGrid:
         lead = min(horizon_s, 1.0)
         self.i_lead = round(lead / horizon_s * (points - 1))
         self.lead = float(tau[self.i_lead])
+        # (1, τ, τ²) rows: a quadratic in τ of each row of a 5x3 matrix in one np.dot
+        self.powers = np.vstack((np.ones(points), tau, tau * tau))
+        self._coef = np.zeros((5, 3))
 
 
 def coasting_critical(
@@ -165,32 +168,8 @@ def envelope_general(
     c <= 0, whose time (s, or NaN) is returned too."""
     tau = grid.tau
     full = tau.shape
-    V, Vd = st.V, st.V_d
-    Vmin = _V_MIN_FRACTION * V
-    V_t = V + Vd * tau
-    Vd_t: float | np.ndarray = Vd
-    if V + Vd * tau[-1] < Vmin:  # decelerating to (almost) a stop within the horizon
-        clampV = V_t < Vmin
-        Vd_t = np.where(clampV, 0.0, Vd)
-        V_t = np.where(clampV, Vmin, V_t)
-    r_t = st.rho * np.exp(st.l1 * tau)
-    rd_t = st.l1 * r_t
-    rho_ground = max(rho0, st.rho)  # the path ends at y = 0 (ground): density held there
-    if st.l1 > 0.0 and float(r_t[-1]) > rho_ground:
-        ground = r_t > rho_ground
-        r_t[ground] = rho_ground
-        rd_t[ground] = 0.0
-    T, Td = st.T, st.T_d
-    T_t: float | np.ndarray = T
-    Td_t: float | np.ndarray = Td if T > 0.0 else 0.0
-    if T > 0.0 and Td != 0.0:
-        T_t = T + Td * tau
-        if T + Td * tau[-1] < 0.0:  # thrust running out within the horizon
-            clampT = T_t < 0.0
-            T_t = np.where(clampT, 0.0, T_t)
-            Td_t = np.where(clampT, 0.0, Td)
-    b_t = K.b_coefficient(vk, V_t, r_t, T_t)  # Eq 5
-    c_t = K.c_coefficient(vk, V_t, r_t, T_t, Vd_t, rd_t, Td_t)  # Eq 6
+    bc = _bc_unclamped(vk, grid, st, rho0)
+    b_t, c_t = bc if bc is not None else _bc_clamped(vk, tau, st, rho0)
     n = tau.size
     t_unstable = _NAN
     if not float(c_t.min()) > 0.0:
@@ -217,3 +196,85 @@ def envelope_general(
         out[:n] = ln_env
         return out, t_unstable
     return ln_env, t_unstable
+
+
+def _bc_unclamped(
+    vk: K.VehicleConstants, grid: ForecastGrid, st: State, rho0: float
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """b(τ), c(τ) (Eqs 5, 6) along the extrapolated trajectory when nothing is clamped within
+    the horizon (V above its floor, ρ below the ground's, T above 0), else None.
+
+    With V = V0 + V̇τ, T = T0 + Ṫτ and ρ = ρ0 E, E = e^{l1 τ}, ρ̇ = l1 ρ, Eq 6 regroups exactly
+    as c = E P(τ) − E² Q(τ) + (Ṫ V0 − T0 V̇)/(m V²) with quadratics P, Q, and Eq 5 as
+    b = E B1 ρ0 V + T/(mV): the polynomials in one matrix product with (1, τ, τ²), one exp.
+    """
+    H = grid.horizon_s
+    V, Vd, rho, l1 = st.V, st.V_d, st.rho, st.l1
+    if V + Vd * H < _V_MIN_FRACTION * V:
+        return None
+    if l1 > 0.0 and rho * math.exp(l1 * H) > max(rho0, st.rho):
+        return None
+    T = st.T
+    Td = st.T_d if T > 0.0 else 0.0
+    Tl = Td  # the slope of T(τ)
+    if T > 0.0 and Td != 0.0 and T + Td * H < 0.0:
+        return None
+    A1, A2, A3, A4, m = vk.A1, vk.A2, vk.A3, vk.A4, vk.m
+    C = grid._coef
+    C[0, 0], C[0, 1] = V, Vd  # V(τ)
+    C[1, 0] = rho * (A1 * V * V + A4 * (Vd + l1 * V) - A3 * T)  # Eq 6, P
+    C[1, 1] = rho * (2.0 * A1 * V * Vd + A4 * l1 * Vd - A3 * Tl)
+    C[1, 2] = rho * A1 * Vd * Vd
+    q = A2 * rho * rho  # Eq 6, Q = A2 ρ0² V²
+    C[2, 0], C[2, 1], C[2, 2] = q * V * V, 2.0 * q * V * Vd, q * Vd * Vd
+    C[3, 0], C[3, 1] = vk.B1 * rho * V, vk.B1 * rho * Vd  # Eq 5, B1 ρ0 V
+    C[4, 0], C[4, 1] = T / m, Tl / m  # T(τ)/m
+    rows = np.dot(C, grid.powers)
+    V_t, P, Q, b_t, T_m = rows
+    E = np.multiply(grid.tau, l1)
+    np.exp(E, out=E)
+    b_t *= E
+    P *= E
+    E *= E
+    Q *= E
+    c_t = np.subtract(P, Q, out=P)
+    T_m /= V_t
+    b_t += T_m  # Eq 5, + T/(mV)
+    np.multiply(V_t, V_t, out=Q)
+    np.divide((Td * V - T * Vd) / m, Q, out=Q)
+    c_t += Q  # Eq 6, + (Ṫ V − T V̇)/(m V²)
+    return b_t, c_t
+
+
+def _bc_clamped(
+    vk: K.VehicleConstants, tau: np.ndarray, st: State, rho0: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """b(τ), c(τ) (Eqs 5, 6) along the extrapolated trajectory with its clamps: V >= 0.1 V0, ρ
+    held at the ground's, T >= 0."""
+    V, Vd = st.V, st.V_d
+    Vmin = _V_MIN_FRACTION * V
+    V_t = V + Vd * tau
+    Vd_t: float | np.ndarray = Vd
+    if V + Vd * tau[-1] < Vmin:  # decelerating to (almost) a stop within the horizon
+        clampV = V_t < Vmin
+        Vd_t = np.where(clampV, 0.0, Vd)
+        V_t = np.where(clampV, Vmin, V_t)
+    r_t = st.rho * np.exp(st.l1 * tau)
+    rd_t = st.l1 * r_t
+    rho_ground = max(rho0, st.rho)  # the path ends at y = 0 (ground): density held there
+    if st.l1 > 0.0 and float(r_t[-1]) > rho_ground:
+        ground = r_t > rho_ground
+        r_t[ground] = rho_ground
+        rd_t[ground] = 0.0
+    T, Td = st.T, st.T_d
+    T_t: float | np.ndarray = T
+    Td_t: float | np.ndarray = Td if T > 0.0 else 0.0
+    if T > 0.0 and Td != 0.0:
+        T_t = T + Td * tau
+        if T + Td * tau[-1] < 0.0:  # thrust running out within the horizon
+            clampT = T_t < 0.0
+            T_t = np.where(clampT, 0.0, T_t)
+            Td_t = np.where(clampT, 0.0, Td)
+    b_t = K.b_coefficient(vk, V_t, r_t, T_t)  # Eq 5
+    c_t = K.c_coefficient(vk, V_t, r_t, T_t, Vd_t, rd_t, Td_t)  # Eq 6
+    return b_t, c_t
