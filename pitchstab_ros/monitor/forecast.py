@@ -112,11 +112,13 @@ def envelope_coasting(
     # Gravity-free coasting (§3): d ln V/dY = −μ C_D/(βL sin γ0), μ = μ_now e^{−ΔY}, so
     # ln V = ln V_now + κ(e − 1), κ = C_D μ_now/(βL sin γ0); dt/dY = 1/(βV sin γ0) > 0.
     kappa = vk.CD * st.rho * vk.mu_per_rho / (beta * vk.L * sin_g)
-    dtdY = np.exp(e * -kappa) * (math.exp(kappa) / (beta * sin_g * st.V))
+    dtdY = np.multiply(e, -kappa)
+    np.exp(dtdY, out=dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
     t_of = np.empty(e.shape)
     t_of[0] = 0.0
-    np.cumsum(dtdY[1:] + dtdY[:-1], out=t_of[1:])
-    t_of *= 0.5 * dY_total / (e.size - 1)
+    np.add(dtdY[1:], dtdY[:-1], out=t_of[1:])
+    np.add.accumulate(t_of, out=t_of)  # the cumulative trapezoid (np.cumsum costs 3x more)
+    t_of *= (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1))
     x = np.interp(tau, t_of, e)
     x_now = st.rho / rho0
     x *= x_now  # e^{−Y} along the path in time
@@ -212,7 +214,7 @@ def _bc_unclamped(
     V, Vd, rho, l1 = st.V, st.V_d, st.rho, st.l1
     if V + Vd * H < _V_MIN_FRACTION * V:
         return None
-    if l1 > 0.0 and rho * math.exp(l1 * H) > max(rho0, st.rho):
+    if l1 > 0.0 and l1 * H > math.log(max(rho0, rho) / rho):  # ρ(H) above the ground's
         return None
     T = st.T
     Td = st.T_d if T > 0.0 else 0.0

@@ -464,7 +464,7 @@ class Monitor:
         ratio = _NAN
         if lnenv is not None:
             np.minimum(lnenv, LN_ENV_MAX, out=lnenv)  # NaN stays NaN
-            env_rel = np.exp(lnenv)
+            env_rel = np.exp(lnenv, out=lnenv)  # lnenv is this tick's own array
             ratio = float(env_rel[-1])
         amp = _NAN
         if cfg.alpha_enabled:
