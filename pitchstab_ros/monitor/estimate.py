@@ -38,6 +38,7 @@ __all__ = [
     "coefficients",
     "density",
     "fit_beta",
+    "median",
     "out_of_bounds",
     "standard_table",
 ]
@@ -228,6 +229,16 @@ class AtmosphereFit:
         return beta
 
 
+def median(a: np.ndarray) -> float:
+    """np.median of a finite 1-D float array, the same value bit for bit (the mean of the two
+    middle values when the size is even) without its dispatch: a fifth of its cost at 256."""
+    v = np.sort(a)
+    m = v.size // 2
+    if v.size % 2:
+        return float(v[m])
+    return (float(v[m - 1]) + float(v[m])) / 2.0
+
+
 def fit_beta(
     y: np.ndarray,
     ln_rho: np.ndarray,
@@ -259,9 +270,9 @@ def fit_beta(
         if inl is None and float(resid.max()) - float(resid.min()) <= floor:
             break  # every residual is within floor of the median: all are inliers
         ri = resid if inl is None else resid[inl]
-        med = float(np.median(ri))
+        med = median(ri)
         ri = np.abs(ri - med)
-        scale = 1.4826 * float(np.median(ri))
+        scale = 1.4826 * median(ri)
         new = np.abs(resid - med) <= max(reject * scale, floor)
         if inl is None:
             if new.all():

@@ -96,10 +96,8 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
         xx = M[4]
         np.concatenate(seg_x, out=xx)
         np.multiply(s, s, out=M[1])
-        np.multiply(M[1], s, out=M[2])
-        np.multiply(M[1], M[1], out=M[3])
-        np.multiply(xx, s, out=M[5])
-        np.multiply(xx, M[1], out=M[6])
+        np.multiply(M[0:2], M[1], out=M[2:4])  # s³ = s s², s⁴ = s² s²
+        np.multiply(M[0:2], xx, out=M[5:7])  # x s, x s²
         sums = np.add.reduceat(M, starts, axis=1).T.tolist()
         for (ch, n, span), S in zip(seg_ch, sums, strict=True):
             x, xd, xdd = solve_fit(S, n, min(deg, n - 1), invW)

@@ -9,7 +9,7 @@ import pytest
 
 from pitchstab_ros import physics
 from pitchstab_ros.monitor.channel import Channel
-from pitchstab_ros.monitor.estimate import fit_beta
+from pitchstab_ros.monitor.estimate import fit_beta, median
 from pitchstab_ros.monitor.filter import window_fits
 
 
@@ -107,3 +107,15 @@ def test_window_fits_are_the_least_squares_fit_on_irregular_stamps(t0, deg):
     assert checked == 300
     print("worst relative errors (value, rate W, second derivative W^2):", worst)
     assert (worst <= 1e-13).all(), worst  # < 1000 eps
+
+
+def test_median_is_numpy_median_bit_for_bit():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 4, 5, 17, 128, 255, 256):
+        for _ in range(100):
+            a = rng.normal(size=n) * 10.0 ** rng.uniform(-6.0, 6.0)
+            if n > 3:
+                a[: n // 3] = a[n // 3]  # ties
+            got = median(a)
+            assert type(got) is float
+            assert got == float(np.median(a))
