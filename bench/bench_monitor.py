@@ -31,6 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "monitor"))
 
 from monitor_flights import (
+    LIGHT_DAMPED,
     RATES,
     Sample,
     Signal,
@@ -43,17 +44,7 @@ from monitor_flights import (
 from pitchstab_ros import physics
 from pitchstab_ros.monitor import Level, Monitor, config_from_parameters
 
-LIGHT = {
-    "vehicle.mass": 100.0,
-    "vehicle.pitch_inertia": 40.0,
-    "vehicle.reference_area": 0.0314,
-    "vehicle.reference_length": 2.0,
-    "vehicle.CL_alpha": 10.0,
-    "vehicle.CD": 0.3,
-    "vehicle.Cm_alpha": -4.0,
-    "vehicle.Cm_alphadot": -0.2,
-    "vehicle.Cm_q": -0.5,
-}
+LIGHT = LIGHT_DAMPED
 
 
 def scenarios():

@@ -224,3 +224,17 @@ def peaks(t: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d = np.where(den != 0, 0.5 * (y0 - y2) / np.where(den == 0, 1, den), 0.0)
     dt = t[1] - t[0]
     return t[i] + d * dt, y1 - 0.25 * (y0 - y2) * d
+
+
+# A light, well damped vehicle (parameters of config_from_parameters).
+LIGHT_DAMPED = {
+    "vehicle.mass": 100.0,
+    "vehicle.pitch_inertia": 40.0,
+    "vehicle.reference_area": 0.0314,
+    "vehicle.reference_length": 2.0,
+    "vehicle.CL_alpha": 10.0,
+    "vehicle.CD": 0.3,
+    "vehicle.Cm_alpha": -4.0,
+    "vehicle.Cm_alphadot": -0.2,
+    "vehicle.Cm_q": -0.5,
+}

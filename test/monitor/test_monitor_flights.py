@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 from monitor_flights import (
+    LIGHT_DAMPED,
     RATES,
     config_for,
     constant_acceleration_flight,
@@ -90,19 +91,6 @@ def slender():
     )
     mon, out = run(cfg, samples(fl, rates=FAST))
     return cfg, fl, mon, out
-
-
-LIGHT_DAMPED = {
-    "vehicle.mass": 100.0,
-    "vehicle.pitch_inertia": 40.0,
-    "vehicle.reference_area": 0.0314,
-    "vehicle.reference_length": 2.0,
-    "vehicle.CL_alpha": 10.0,
-    "vehicle.CD": 0.3,
-    "vehicle.Cm_alpha": -4.0,
-    "vehicle.Cm_alphadot": -0.2,
-    "vehicle.Cm_q": -0.5,
-}
 
 
 @pytest.fixture(scope="module")

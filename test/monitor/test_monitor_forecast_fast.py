@@ -7,22 +7,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from monitor_flights import LIGHT_DAMPED
 
 from pitchstab_ros.monitor import config_from_parameters, forecast
 from pitchstab_ros.monitor.estimate import State
 from pitchstab_ros.physics import kernels as K  # noqa: N812
 
-VEHICLE = {
-    "vehicle.mass": 100.0,
-    "vehicle.pitch_inertia": 40.0,
-    "vehicle.reference_area": 0.0314,
-    "vehicle.reference_length": 2.0,
-    "vehicle.CL_alpha": 10.0,
-    "vehicle.CD": 0.3,
-    "vehicle.Cm_alpha": -4.0,
-    "vehicle.Cm_alphadot": -0.2,
-    "vehicle.Cm_q": -0.5,
-}
+VEHICLE = LIGHT_DAMPED
 
 
 def state(V, Vd, rho, l1, T, Td) -> State:
