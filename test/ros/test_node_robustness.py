@@ -826,10 +826,19 @@ def test_a_valid_flight_after_the_flood_gives_the_core_coefficients(rig):
     # tick time t_k, points only for an assessed tick): the i-th assessed coefficients and the
     # i-th envelope with points belong together. (STALE ticks can come in bursts of up to 2000
     # when the clock runs ahead of the stamps: the depth-1 ~/envelope then keeps the last.)
-    stamps = [t_k for t_k, n_points in fa.envelope_stamps[ne:] if n_points > 0]
-    assessed = [v for _, v in fa.coefficients[na:] if math.isfinite(v[i_b])]
-    assert len(stamps) == len(assessed), "~/envelope and ~/coefficients out of step"
-    pairs = [(t_k - t_start, v) for t_k, v in zip(stamps, assessed, strict=True)]
+    # Both lists still grow (the probe spins in its own thread, and the last ticks of the flight
+    # may still be coming): a tick's coefficients can be in while its envelope is on its way, so
+    # the pairs are the common prefix. A lost message on either topic would pair the wrong tick
+    # and fail the comparison with the core below.
+    stamps = [t_k for t_k, n_points in list(fa.envelope_stamps[ne:]) if n_points > 0]
+    assessed = [v for _, v in list(fa.coefficients[na:]) if math.isfinite(v[i_b])]
+    n_pairs = min(len(stamps), len(assessed))
+    assert max(len(stamps), len(assessed)) - n_pairs <= 3, (
+        "~/envelope and ~/coefficients out of step"
+    )
+    pairs = [
+        (t_k - t_start, v) for t_k, v in zip(stamps[:n_pairs], assessed[:n_pairs], strict=True)
+    ]
     got = [(tau, v) for tau, v in pairs if math.isfinite(v[i_b])]
     print(f"fa: {len(got)} assessed ticks of {len(fa.coefficients) - na}")
     if not got:
