@@ -63,7 +63,7 @@ REJECT_REASONS: tuple[str, ...] = (
     "out_of_range",  # beyond BOUNDS
     "duplicate",  # the same stamp as the input's last sample
     "out_of_order",  # earlier than the input's last sample (by less than reset_jump_s)
-    "before_reset",  # a straggler from before a sim reset
+    "before_reset",  # a straggler from before a sim reset or a requested one
     "not_used",  # the input is not used by the present configuration
     "jump_back",  # far earlier than the input's last sample, not (yet) confirmed as a reset
 )

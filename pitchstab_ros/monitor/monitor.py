@@ -172,6 +172,7 @@ class Monitor:
         self._next_k: int | None = None
         self._epoch_t0: float | None = None  # first stamp or clock seen since start or reset
         self._reset_t = -_INF
+        self._floor_t = -_INF  # a requested reset's time: samples stamped before it are stragglers
         self._regime = RegimeTracker()
         self._growth = GrowthDebounce()
         self._hold = LevelHold()
@@ -190,6 +191,35 @@ class Monitor:
         self._reset_t = t
         for ch in self._channels.values():
             ch.awaiting_epoch = True
+
+    def reset(self, t: float, reason: str = "requested") -> Assessment:
+        """Start a new flight at ``t`` (s, the clock of the stamps) on request: forget the samples,
+        fits, forecast, regime, level hold and forecast score, as for a sim reset (counted in
+        ``resets``). Samples stamped before ``t`` that come late are rejected as ``before_reset``;
+        the ticks then start as on a fresh start (warming up). Returns the STALE ``reset``
+        assessment that says so (also :attr:`latest`); ``reason`` is named in its message.
+        Raises ValueError for a ``t`` that is not a valid stamp."""
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise ValueError(f"reset time must be a number of seconds, got {t!r}") from None
+        if not (0.0 <= t <= MAX_STAMP_S):
+            raise ValueError(f"reset time must be in [0, {MAX_STAMP_S:g}] s, got {t!r}")
+        samples = sum(c.n for c in self._channels.values())
+        had_forecast = self.latest is not None and self.latest.envelope.size > 0
+        self.resets += 1
+        self._reset_state()
+        self._floor_t = t
+        cleared = f"{samples} samples" + (" and the forecast" if had_forecast else "")
+        a = _simple(
+            t,
+            Level.STALE,
+            "reset",
+            f"Reset ({reason}): {cleared} cleared; waiting for new data: "
+            "pitch stability not assessed.",
+        )
+        self.latest = a
+        return a
 
     def _jump_back(self, ch: Channel, t: float, x: float) -> list[Assessment]:
         """A stamp far before the input's last one: a sim reset once confirmed
@@ -227,6 +257,9 @@ class Monitor:
             why = "not_used"
         if why is not None:
             ch.reject(why)
+            return []
+        if t < self._floor_t:
+            ch.reject("before_reset")
             return []
         last = ch.last_t
         if t <= last:

@@ -50,6 +50,7 @@ REASONS: dict[str, str] = {
     "envelope_forecast_rising": "WARN: the envelope at the horizon exceeds warnings.warn_ratio",
     "marginal_damping": "OK: damped, effective damping ratio below marginal_damping_ratio",
     "ok": "OK: the pitch oscillation is damped",
+    "reset": "STALE: the monitor was reset on request (a new flight); waiting for new data",
 }
 
 # (level, reason key, message)

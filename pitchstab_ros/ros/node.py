@@ -10,6 +10,8 @@ publishes its assessments, to the interface of docs/interface.md:
   ``~/envelope``, and ``/diagnostics`` at 1 Hz of the node clock (a status per input, the
   stability status, the node's own status, and ``input types``: publishers of another
   type on an input topic, which DDS never delivers, see :mod:`.topic_check`);
+- the service ``~/reset`` (std_srvs/Trigger): a new flight without a restart (:meth:`Monitor.reset`
+  at the node clock's now; STALE ``reset`` on ``~/warning`` at once);
 - every parameter of :data:`pitchstab_ros.monitor.PARAMETERS`, validated as a whole by the
   set-parameters callback (a rejected set keeps the old values and says why; an accepted one
   takes effect at once).
@@ -50,6 +52,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from pitchstab_ros.encode import AssessmentEncoder
@@ -70,6 +73,7 @@ from pitchstab_ros.monitor import (
     sample_from_message,
     warning_status,
 )
+from pitchstab_ros.monitor.messages import stamp_to_seconds
 from pitchstab_ros.text import first_line
 
 from .convert import diagnostic_array, import_message, time_msg
@@ -164,6 +168,7 @@ class PitchstabMonitor(Node):
 
         # Publishers of another type on an input topic are never delivered: find and report them.
         self._type_check = InputTypeCheck(self, self._input_types, on_error=self._failed)
+        self.create_service(Trigger, "~/reset", self._on_reset)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         # A steady-clock poll that runs the 1 Hz work per second of the node clock (sim time when
@@ -314,6 +319,26 @@ class PitchstabMonitor(Node):
             )
         except Exception as exc:
             self._failed("diagnostics timer", exc)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """``~/reset``: forget the flight (samples stamped before the node clock's now are
+        stragglers from then on), publish the STALE ``reset`` warning at once, and answer what was
+        cleared."""
+        try:
+            # The node clock as a stamp is read (sec + nanosec), so that a sample stamped at the
+            # reset time is on its side of it.
+            now = stamp_to_seconds(self.get_clock().now().to_msg())
+            a = self._monitor.reset(now, "~/reset service")
+            self._gate.should_publish(a)  # the gate's last published level is this one
+            self._publish_warning_fields(warning_status(a, self.get_name(), self._hardware_id))
+            response.success = True
+            response.message = a.message
+            self.get_logger().info(a.message)
+        except Exception as exc:
+            self._failed("reset service", exc)
+            response.success = False
+            response.message = f"reset failed: {first_line(exc)}"
+        return response
 
     def _apply_descriptor(
         self,
