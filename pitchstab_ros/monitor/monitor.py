@@ -205,7 +205,7 @@ class Monitor:
             raise ValueError(f"reset time must be a number of seconds, got {t!r}") from None
         if not (0.0 <= t <= MAX_STAMP_S):
             raise ValueError(f"reset time must be in [0, {MAX_STAMP_S:g}] s, got {t!r}")
-        samples = sum(c.n for c in self._channels.values())
+        samples = sum(c.n for c in self._channels.values())  # held in the buffers
         had_forecast = self.latest is not None and self.latest.envelope.size > 0
         self.resets += 1
         self._reset_state()

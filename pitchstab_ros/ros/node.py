@@ -71,9 +71,9 @@ from pitchstab_ros.monitor import (
     diagnostic_statuses,
     load_params_files,
     sample_from_message,
+    stamp_to_seconds,
     warning_status,
 )
-from pitchstab_ros.monitor.messages import stamp_to_seconds
 from pitchstab_ros.text import first_line
 
 from .convert import diagnostic_array, import_message, time_msg

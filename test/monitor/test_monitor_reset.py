@@ -6,27 +6,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 from monitor_flights import config_for, samples, straight_flight
+from test_monitor_robustness import key  # every field, bit for bit
 
 from pitchstab_ros.monitor import REASONS, Assessment, Level, Monitor, Sample, Signal
 
 T_RESET = 8.0  # s
-
-
-def key(a: Assessment) -> tuple:
-    """Every field of an assessment, bit for bit (NaN-safe: floats by their bytes)."""
-    out = []
-    for name in a.__dataclass_fields__:
-        v = getattr(a, name)
-        if isinstance(v, np.ndarray):
-            out.append((v.shape, v.tobytes()))
-        elif isinstance(v, float):
-            out.append(np.float64(v).tobytes())
-        else:
-            out.append(v)
-    return tuple(out)
 
 
 @pytest.fixture(scope="module")

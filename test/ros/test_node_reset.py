@@ -41,8 +41,8 @@ from pitchstab_ros.monitor import (
     config_from_parameters,
     load_params_files,
     sample_from_message,
+    stamp_to_seconds,
 )
-from pitchstab_ros.monitor.messages import stamp_to_seconds
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(300)]
 
