@@ -547,6 +547,12 @@ def main(args: Sequence[str] | None = None) -> int:
         status = _EXIT_CONFIG
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # A signal shuts the context down while the executor or a callback is mid-call: rclpy
+        # then raises from inside spin (seen: RuntimeError from the EventsExecutor's binding
+        # under an input overload). That is the shutdown that was asked for, not a failure.
+        if rclpy.ok():
+            raise
     finally:
         _shut_down(executor, node)
     return status
@@ -559,7 +565,11 @@ def _shut_down(executor: Any, node: PitchstabMonitor | None) -> None:
         with contextlib.suppress(Exception):
             executor.shutdown(timeout_sec=5.0)
     if node is not None:
-        node.destroy_node()
+        try:
+            node.destroy_node()
+        except Exception:
+            if rclpy.ok():  # a failure of its own, not the shut-down context's
+                raise
     rclpy.try_shutdown()
 
 
