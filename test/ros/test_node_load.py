@@ -239,7 +239,7 @@ def test_soak_on_sim_time_memory_is_bounded(tmp_path):
         assert growth < RSS_BOUND_MB_PER_100K, f"node RSS grows {growth:.2f} MB per 100k messages"
     finally:
         rc = rig.close()
-    assert rc == 0
+    assert rc == 0, rig.proc.log()[-3000:]
 
 
 def test_burst_at_ten_times_the_nominal_rate_is_counted_and_survived(tmp_path):
@@ -288,7 +288,7 @@ def test_burst_at_ten_times_the_nominal_rate_is_counted_and_survived(tmp_path):
         assert rig.ticks > ticks_before + 10, "no assessment after the burst"
     finally:
         rc = rig.close()
-    assert rc == 0
+    assert rc == 0, rig.proc.log()[-3000:]
 
 
 def test_overload_on_sim_time_keeps_the_diagnostics_timer_running(tmp_path):
