@@ -40,7 +40,8 @@
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
 
-  <!-- Tests: pytest (with pytest-timeout, hypothesis and colcon from setup.py's [test] extra). -->
+  <!-- Tests: pytest (with pytest-timeout, pytest-xdist, hypothesis and colcon from setup.py's
+       [test] extra). -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

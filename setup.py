@@ -48,6 +48,7 @@ setup(
         "test": [
             "pytest>=8",
             "pytest-timeout>=2.2",
+            "pytest-xdist>=3.5",
             "hypothesis>=6.100",
             "ruff>=0.5",
             "colcon-core>=0.15",

@@ -1,7 +1,10 @@
 """Test isolation for ROS 2: a distinct domain per run, loopback discovery, logs in a temp dir.
 
 Set before anything imports rclpy, so every node of the run (and every child process, which
-inherits the environment) is confined to this run.
+inherits the environment) is confined to this run. Under pytest-xdist (``./run test`` runs the
+suite in two worker processes) each worker gets a domain of its own: the run's domain (a preset
+``ROS_DOMAIN_ID`` or one drawn from the pid) for worker 0, that plus 111 per worker for the
+others (kept within the 0-232 that DDS allows), so the workers' nodes never meet.
 
 Also: a suite started in the background of a non-interactive shell (``nohup ./run test &``, a CI
 step's ``cmd &``) inherits SIGINT *ignored*, and so would every command the tests start; the
@@ -16,6 +19,17 @@ import tempfile
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
-os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+
+def _domain_id() -> str:
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    k = int(worker[2:]) if worker[2:].isdigit() else 0
+    base = os.environ.get("PITCHSTAB_TEST_DOMAIN_BASE") or os.environ.get("ROS_DOMAIN_ID")
+    base_id = int(base) if base and base.isdigit() else 1 + os.getpid() % 100
+    # Children (xdist's workers among them) inherit the base, not a worker's own domain.
+    os.environ["PITCHSTAB_TEST_DOMAIN_BASE"] = str(base_id)
+    return str((base_id + 111 * k) % 233)
+
+
+os.environ["ROS_DOMAIN_ID"] = _domain_id()
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="pitchstab_roslog_"))

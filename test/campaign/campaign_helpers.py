@@ -5,9 +5,10 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
+
+from commands import run_module
 
 from pitchstab_ros.campaign.tasks import Job, replay_task
 
@@ -48,12 +49,4 @@ def killing_task(job: Job) -> dict[str, Any]:
 
 def run_cli(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess[str]:
     """``python -m pitchstab_ros.campaign ARGS`` in a child process (real exit codes)."""
-    return subprocess.run(
-        [sys.executable, "-m", "pitchstab_ros.campaign", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        cwd=REPO,
-        env=os.environ,
-        check=False,
-    )
+    return run_module("pitchstab_ros.campaign", *args, timeout=timeout)

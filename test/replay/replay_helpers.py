@@ -8,13 +8,12 @@ WARN (critical altitude ahead) early and ERROR (envelope growing) near 26 km.
 from __future__ import annotations
 
 import math
-import os
 import struct
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
+from commands import run_module
 
 from pitchstab_ros.bag import QOS_SENSOR_DATA, BagWriter, make_message
 
@@ -79,12 +78,4 @@ def write_float64_bag(
 
 def run_cli(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess[str]:
     """``python -m pitchstab_ros.replay.cli ARGS`` in a child process (real exit codes)."""
-    return subprocess.run(
-        [sys.executable, "-m", "pitchstab_ros.replay.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        cwd=REPO,
-        env=os.environ,
-        check=False,
-    )
+    return run_module("pitchstab_ros.replay.cli", *args, timeout=timeout)
