@@ -42,6 +42,7 @@ import numpy as np
 
 from pitchstab_ros.monitor import Assessment, Regime
 from pitchstab_ros.monitor.band import TOLERANCE_COEFFICIENTS
+from pitchstab_ros.monitor.truth import classify_truth
 from pitchstab_ros.physics import (
     coasting_constants,
     critical_altitude_ascent,
@@ -52,18 +53,21 @@ from pitchstab_ros.physics.vehicle import Vehicle
 from .analysis import y0_branch_initial_state
 from .atmospheres import ExponentialAtmosphere
 from .scenario import Scenario, load_scenario
-from .validate_flight import validate_scenario
+from .validate_flight import TRUTH_RATE_HZ, validate_scenario
 
 __all__ = [
     "BAND_SCENARIOS",
     "DEFAULT_TOLERANCES",
     "BandFlight",
     "BandSummary",
+    "TrimSplit",
     "band_flight",
     "band_main",
     "band_summary",
     "flown_scenario",
     "format_band_table",
+    "trim_split",
+    "trim_twin",
     "true_vehicle",
 ]
 
@@ -119,6 +123,62 @@ def flown_scenario(sc: Scenario, vehicle: Vehicle, gravity: bool | None = None) 
     return dataclasses.replace(sc, model=model, initial=init)
 
 
+def trim_twin(flown: Scenario) -> Scenario:
+    """Flight ``flown`` started from α0 = α̇0 = 0: its α is the response to gravity alone (the
+    trim the bending path forces; identically 0 with g = 0)."""
+    init = dataclasses.replace(flown.initial, alpha0=0.0, q0=None, alpha_dot0=0.0)
+    return dataclasses.replace(flown, initial=init)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrimSplit:
+    """The ascent's α split into the oscillation α − α_t and the gravity trim α_t (the
+    :func:`trim_twin`'s α; exact in the linear limit), at the oscillation's own last zero."""
+
+    oscillation_altitude: float  # m: the last zero of α − α_t (where the oscillation stops)
+    trim: float  # α_t there, rad
+    slope_oscillation: float  # d(α − α_t)/dY there (Y = βy)
+    slope_trim: float  # dα_t/dY there
+    predicted_altitude: float  # m: the last zero of α to first order (docs/equations.md §5.1)
+
+
+_NO_SPLIT = TrimSplit(NAN, NAN, NAN, NAN, NAN)
+_SLOPE_S = 0.5  # s each side of the zero for the slopes dα/dY (a fraction of the Y0 zero's width)
+
+
+def trim_split(flown: Scenario) -> TrimSplit:
+    """The :class:`TrimSplit` of flight ``flown`` (an exponential atmosphere; all NaN when the
+    oscillation α − α_t does not stop oscillating within the record).
+
+    The last zero of α = α_h + α_t, α_h = α − α_t, near the zero Y_h of α_h is, to first order
+    in Y − Y_h, Y_h − α_t(Y_h)/(α_h,Y + α_t,Y): the trim moves the last zero of α by
+    −α_t/(β(α_h,Y + α_t,Y)), the trim over the oscillation's slope at its own last zero.
+    """
+    atm = flown.model.atmosphere
+    if not isinstance(atm, ExponentialAtmosphere):
+        return _NO_SPLIT
+    traj, twin = flown.simulate(), trim_twin(flown).simulate()
+    t = np.arange(0.0, min(traj.t_end, twin.t_end), 1.0 / TRUTH_RATE_HZ)
+    alpha_t = twin.sample(t).alpha
+    alpha_h = traj.sample(t).alpha - alpha_t
+    ev = classify_truth(t, alpha_h)
+    if ev.kind != "stops_oscillating" or ev.t is None:
+        return _NO_SPLIT
+    t_h = float(ev.t)
+    lo, hi = max(t_h - _SLOPE_S, 0.0), min(t_h + _SLOPE_S, float(t[-1]))
+    dY = atm.beta * float(traj.altitude(hi) - traj.altitude(lo))
+    if not (hi > lo and dY != 0.0):
+        return _NO_SPLIT
+    ends = np.array([lo, hi])
+    s_h = float(np.diff(np.interp(ends, t, alpha_h))[0]) / dY
+    s_t = float(np.diff(np.interp(ends, t, alpha_t))[0]) / dY
+    trim = float(np.interp(t_h, t, alpha_t))
+    y_h = float(traj.altitude(t_h))
+    s = s_h + s_t
+    y_pred = y_h - trim / (atm.beta * s) if s != 0.0 else NAN  # docs/equations.md §5.1
+    return TrimSplit(y_h, trim, s_h, s_t, y_pred)
+
+
 @dataclasses.dataclass(frozen=True)
 class BandFlight:
     """One flight of a drawn vehicle: its true onset and the monitor's band then (m)."""
@@ -131,21 +191,30 @@ class BandFlight:
     low: float  # critical_altitude_low_m (NaN: below every altitude)
     high: float  # critical_altitude_high_m
     theory: float = NAN  # the true vehicle's own critical altitude at that tick's γ0, ρ0, β
+    # The ascent's split (:func:`trim_split`): where the oscillation α − α_t itself stops, and
+    # the last zero of α that the trim α_t predicts from it to first order (m).
+    oscillation: float = NAN
+    trim_model: float = NAN
+
+    def _inside(self, y: float) -> bool:
+        low = -math.inf if math.isnan(self.low) else self.low
+        return math.isfinite(y) and low <= y <= self.high
+
+    @property
+    def oscillation_covered(self) -> bool:
+        """The oscillation's own last zero (without the gravity trim) is inside the band."""
+        return self._inside(self.oscillation)
 
     @property
     def theory_covered(self) -> bool:
         """The true vehicle's critical altitude (the theory, at the tick's state) is inside
         the band: the band's calibration without the theory's own error."""
-        low = -math.inf if math.isnan(self.low) else self.low
-        return math.isfinite(self.theory) and low <= self.theory <= self.high
+        return self._inside(self.theory)
 
     @property
     def covered(self) -> bool:
         """The true onset is inside the band."""
-        if self.truth_event not in _ONSETS or not math.isfinite(self.truth_altitude):
-            return False
-        low = -math.inf if math.isnan(self.low) else self.low
-        return low <= self.truth_altitude <= self.high
+        return self.truth_event in _ONSETS and self._inside(self.truth_altitude)
 
     @property
     def width(self) -> float:
@@ -183,6 +252,7 @@ def band_flight(
     params.update(overrides or {})
     r = validate_scenario(name, seed, keep_assessments=True, overrides=params, flown=flown)
     a = _band_then(r.assessments, r.truth_t) if math.isfinite(r.truth_t) else None
+    split = trim_split(flown) if r.truth_event == "stops_oscillating" else _NO_SPLIT
     return BandFlight(
         name=r.name,
         seed=seed,
@@ -192,6 +262,8 @@ def band_flight(
         low=a.critical_altitude_low_m if a is not None else NAN,
         high=a.critical_altitude_high_m if a is not None else NAN,
         theory=_theory(vehicle, a) if a is not None else NAN,
+        oscillation=split.oscillation_altitude,
+        trim_model=split.predicted_altitude,
     )
 
 
@@ -219,6 +291,10 @@ class BandSummary:
     median_width: float  # m
     median_abs_error: float  # |nominal forecast − true onset|, m
     median_theory_error: float = NAN  # |the true vehicle's own forecast − true onset|, m
+    oscillations: int = 0  # ascent flights split into oscillation and trim (:func:`trim_split`)
+    oscillation_covered: int = 0  # ... whose oscillation's own last zero is in the band
+    median_trim_shift: float = NAN  # true onset − the oscillation's last zero, m
+    median_trim_model_error: float = NAN  # |true onset − its first-order trim model|, m
 
     @property
     def coverage(self) -> float:
@@ -228,27 +304,27 @@ class BandSummary:
 
 def band_summary(flights: Sequence[BandFlight]) -> BandSummary:
     """The coverage and the median band width of ``flights`` (one scenario)."""
-    widths = [f.width for f in flights if math.isfinite(f.width)]
-    errors = [
-        abs(f.nominal - f.truth_altitude)
-        for f in flights
-        if math.isfinite(f.nominal) and math.isfinite(f.truth_altitude)
-    ]
-    theory = [
-        abs(f.theory - f.truth_altitude)
-        for f in flights
-        if math.isfinite(f.theory) and math.isfinite(f.truth_altitude)
-    ]
+    split = [f for f in flights if math.isfinite(f.oscillation)]
     return BandSummary(
         name=flights[0].name if flights else "",
         flights=len(flights),
         onsets=sum(1 for f in flights if f.truth_event in _ONSETS),
         covered=sum(1 for f in flights if f.covered),
         theory_covered=sum(1 for f in flights if f.theory_covered),
-        median_width=statistics.median(widths) if widths else NAN,
-        median_abs_error=statistics.median(errors) if errors else NAN,
-        median_theory_error=statistics.median(theory) if theory else NAN,
+        median_width=_median([f.width for f in flights]),
+        median_abs_error=_median([abs(f.nominal - f.truth_altitude) for f in flights]),
+        median_theory_error=_median([abs(f.theory - f.truth_altitude) for f in flights]),
+        oscillations=len(split),
+        oscillation_covered=sum(1 for f in split if f.oscillation_covered),
+        median_trim_shift=_median([f.truth_altitude - f.oscillation for f in split]),
+        median_trim_model_error=_median([abs(f.truth_altitude - f.trim_model) for f in split]),
     )
+
+
+def _median(x: Sequence[float]) -> float:
+    """The median of the finite values of ``x`` (NaN when none)."""
+    v = [e for e in x if math.isfinite(e)]
+    return statistics.median(v) if v else NAN
 
 
 def format_band_table(
@@ -270,8 +346,24 @@ def format_band_table(
             "median width",
             "median |err|",
             "median |theory err|",
+            "oscillation in band",
+            "trim shift",
+            "trim model |err|",
         ),
-        ("", "", "", "", "(5-95 %)", "(of flights)", "km", "km (nominal)", "km (true vehicle)"),
+        (
+            "",
+            "",
+            "",
+            "",
+            "(5-95 %)",
+            "(of flights)",
+            "km",
+            "km (nominal)",
+            "km (true vehicle)",
+            "(of split)",
+            "km (median)",
+            "m (median)",
+        ),
     ]
     for s in summaries:
         rows.append(
@@ -285,6 +377,13 @@ def format_band_table(
                 f"{s.median_width / 1000.0:.2f}",
                 f"{s.median_abs_error / 1000.0:.2f}",
                 f"{s.median_theory_error / 1000.0:.2f}",
+                f"{100.0 * s.oscillation_covered / s.oscillations:.0f} %"
+                if s.oscillations
+                else "-",
+                "-" if math.isnan(s.median_trim_shift) else f"{s.median_trim_shift / 1000.0:+.2f}",
+                "-"
+                if math.isnan(s.median_trim_model_error)
+                else f"{s.median_trim_model_error:.0f}",
             )
         )
     width = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
@@ -299,6 +398,10 @@ def format_band_table(
         "theory in band: the true vehicle's own critical altitude at that tick (Eq 17 / X*) "
         "inside the band (the band's calibration, without the theory's error); theory err: "
         "that altitude minus the true onset (the theory's own error: gravity, nonlinearity)",
+        "ascent split (docs/equations.md §5.1): alpha = oscillation + trim, the trim the same "
+        "flight from alpha0 = alpha_dot0 = 0 (gravity's forced response); oscillation in band: "
+        "its own last zero inside the band; trim shift: the true onset minus it; trim model: "
+        "the last zero of alpha predicted from the split to first order, minus the true onset",
     ]
     return "\n".join(lines)
 
