@@ -157,9 +157,14 @@ def trim_split(flown: Scenario) -> TrimSplit:
     atm = flown.model.atmosphere
     if not isinstance(atm, ExponentialAtmosphere):
         return _NO_SPLIT
-    traj, twin = flown.simulate(), trim_twin(flown).simulate()
-    t = np.arange(0.0, min(traj.t_end, twin.t_end), 1.0 / TRUTH_RATE_HZ)
-    alpha_t = twin.sample(t).alpha
+    traj = flown.simulate()
+    if flown.model.g_eff != 0.0:
+        twin = trim_twin(flown).simulate()
+        t = np.arange(0.0, min(traj.t_end, twin.t_end), 1.0 / TRUTH_RATE_HZ)
+        alpha_t = twin.sample(t).alpha
+    else:  # the twin rests at α = 0: no trim
+        t = np.arange(0.0, traj.t_end, 1.0 / TRUTH_RATE_HZ)
+        alpha_t = np.zeros(t.shape)
     alpha_h = traj.sample(t).alpha - alpha_t
     ev = classify_truth(t, alpha_h)
     if ev.kind != "stops_oscillating" or ev.t is None:

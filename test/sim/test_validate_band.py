@@ -16,9 +16,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 from scipy.stats import binom
 
+from pitchstab_ros.physics.coefficients import b_coefficient, c_coefficient
+from pitchstab_ros.sim.dynamics import G0
 from pitchstab_ros.sim.scenario import load_scenario
 from pitchstab_ros.sim.validate import main
 from pitchstab_ros.sim.validate_band import (
@@ -26,6 +30,8 @@ from pitchstab_ros.sim.validate_band import (
     band_flight,
     band_summary,
     flown_scenario,
+    trim_split,
+    trim_twin,
     true_vehicle,
 )
 
@@ -80,3 +86,65 @@ def test_cli_prints_the_band_table(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--band", "0"])
     assert e.value.code == 2
+
+
+# A well-damped draw (C_mq 1.75 x nominal): its oscillation is small at the critical altitude, so
+# gravity's trim moves the last zero of alpha by kilometres (docs/equations.md §5.1).
+DAMPED_SEED = 6
+
+
+def test_the_trim_twin_is_the_gravity_forced_response_of_eq4():
+    """The twin's alpha against Eq 4 driven by the gravity forcing of §5.1, integrated here from
+    rest along the twin's own state (b, c of Eqs 5-6 from the physics core)."""
+    sc = load_scenario("coasting_ascent")
+    veh = true_vehicle(sc.vehicle, DEFAULT_TOLERANCES, DAMPED_SEED)
+    twin = trim_twin(flown_scenario(sc, veh))
+    assert twin.initial.alpha0 == 0.0 and twin.initial.alpha_dot0 == 0.0
+    traj = twin.simulate()
+    t = np.linspace(0.0, traj.t_end, 8001)
+    s = traj.sample(t)
+    b = np.asarray(b_coefficient(veh, s.V, s.rho, s.T))  # Eq 5
+    c = np.asarray(c_coefficient(veh, s.V, s.rho, s.T, s.V_dot, s.rho_dot, s.T_dot))  # Eq 6
+    L = veh.reference_length
+    mu = s.rho * veh.reference_area * L / (2.0 * veh.mass)  # Eq 7
+    sigma = veh.mass * L * L / veh.pitch_inertia
+    w = G0 * np.cos(s.theta) / s.V  # the path's gravity turn rate g cos θ / V
+    w_dot = -G0 * (np.sin(s.theta) * s.theta_dot / s.V + np.cos(s.theta) * s.V_dot / s.V**2)
+    f = w_dot - (s.V / L) * mu * sigma * veh.Cm_q * w  # §5.1
+
+    def rhs(x: float, u: np.ndarray) -> list[float]:
+        bi, ci, fi = (float(np.interp(x, t, a)) for a in (b, c, f))
+        return [u[1], fi - bi * u[1] - ci * u[0]]
+
+    sol = solve_ivp(rhs, (0.0, t[-1]), [0.0, 0.0], t_eval=t, rtol=1e-10, atol=1e-13)
+    assert sol.success
+    peak = float(np.max(np.abs(s.alpha)))
+    assert peak > 0.01  # the trim is not negligible (rad)
+    assert float(np.max(np.abs(sol.y[0] - s.alpha))) < 1e-5 * peak
+    still = trim_twin(flown_scenario(sc, veh, gravity=False)).simulate()
+    assert float(np.max(np.abs(still.sample(t[t < still.t_end]).alpha))) == 0.0
+
+
+def test_the_trim_split_explains_the_ascent_last_zero():
+    """With gravity the last zero of alpha of the damped draw is kilometres above where its
+    oscillation stops (which is within the theory's straight-path error, under 1 km, of the
+    true vehicle's Eq 17); the first-order model of the split puts it within 200 m of the
+    simulated one. With g = 0 there is no trim: the split is the truth."""
+    f = band_flight("coasting_ascent", DAMPED_SEED, DEFAULT_TOLERANCES)
+    assert f.truth_event == "stops_oscillating"
+    assert not f.covered and f.truth_altitude > f.high  # the miss of the band
+    assert abs(f.oscillation - f.theory) < 1000.0 < f.truth_altitude - f.theory - 1000.0
+    assert f.truth_altitude - f.oscillation > 2000.0
+    assert abs(f.trim_model - f.truth_altitude) < 200.0
+    sc = load_scenario("coasting_ascent")
+    split = trim_split(
+        flown_scenario(sc, true_vehicle(sc.vehicle, DEFAULT_TOLERANCES, DAMPED_SEED))
+    )
+    assert split.trim > 0.0 > split.slope_oscillation  # the trim delays the zero: upwards
+    assert split.oscillation_altitude == f.oscillation
+    g0 = band_flight("coasting_ascent", DAMPED_SEED, DEFAULT_TOLERANCES, gravity=False)
+    assert g0.oscillation == g0.truth_altitude == g0.trim_model
+    s = band_summary([f, g0])
+    assert s.oscillations == 2
+    assert s.oscillation_covered == int(f.oscillation_covered) + int(g0.oscillation_covered)
+    assert math.isclose(s.median_trim_shift, 0.5 * (f.truth_altitude - f.oscillation))
