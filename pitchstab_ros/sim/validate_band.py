@@ -22,11 +22,13 @@ altitude (:mod:`.validate`); the band is the monitor's at its last tick at or be
 coverage is over the flights that have that onset (a drawn vehicle whose envelope growth is too
 weak for the truth's three growing cycles has none; the table counts them).
 
-Gravity bends the path, which the coasting theory (Eqs 9-17) leaves out: in the ascent the
-slow α drift it forces moves the last zero of α by up to 3 km for the well-damped draws (the
-oscillation left near Eq 17's altitude is small), beyond what the coefficients explain.
-``--no-gravity`` flies the same draws with g = 0, the theory's straight path, to separate the
-two.
+Gravity bends the path, which the coasting theory (Eqs 9-17) leaves out: in the ascent it
+forces a trim α_t (Eq 4 with the right side of docs/equations.md §5.1), and the last zero of
+α = α_h + α_t lies above the oscillation's own last zero by about α_t/(β |α_h,Y|), the trim over
+the oscillation's slope (its amplitude) there: up to 3 km for the well-damped draws, beyond
+what the coefficients explain. :func:`trim_split` separates the two (α_t: the same flight from
+α0 = α̇0 = 0, :func:`trim_twin`) and the table prints where the oscillation itself stops.
+``--no-gravity`` flies the same draws with g = 0, the theory's straight path.
 """
 
 from __future__ import annotations
