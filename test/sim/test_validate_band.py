@@ -10,6 +10,10 @@ with p = 0.80 (so a band calibrated as the 50-seed runs measure, 82-88 %, fails 
 probability below 1 %; a band of half its width, ~55 % coverage, passes with a probability below
 1e-3). The band's calibration itself (the true vehicle's own critical altitude in the band) is
 held to the same bound with p = 0.85.
+
+Gravity's shift itself (docs/equations.md §5.1) is checked on one well-damped draw: the trim
+flight against Eq 4 with the gravity forcing, and the split of alpha into oscillation and trim
+against the simulated last zero.
 """
 
 from __future__ import annotations
@@ -77,6 +81,10 @@ def test_band_covers_the_true_onset():
         assert 1000.0 < f.width < 6000.0  # the ±10 % / ±50 % tolerances: km-wide bands
     s = band_summary(with_onset[: len(DESCENT_SEEDS)])
     assert s.name == "reentry_probe" and s.covered == sum(f.covered for f in with_onset[:8])
+    assert s.oscillations == 0  # the descent has no split (its onset is the envelope's turn)
+    for f in flights[len(DESCENT_SEEDS) :]:  # g = 0: no trim, the split is the truth
+        if f.truth_event == "stops_oscillating":
+            assert f.oscillation == f.truth_altitude == f.trim_model
 
 
 def test_cli_prints_the_band_table(capsys):
@@ -129,7 +137,7 @@ def test_the_trim_split_explains_the_ascent_last_zero():
     """With gravity the last zero of alpha of the damped draw is kilometres above where its
     oscillation stops (which is within the theory's straight-path error, under 1 km, of the
     true vehicle's Eq 17); the first-order model of the split puts it within 200 m of the
-    simulated one. With g = 0 there is no trim: the split is the truth."""
+    simulated one."""
     f = band_flight("coasting_ascent", DAMPED_SEED, DEFAULT_TOLERANCES)
     assert f.truth_event == "stops_oscillating"
     assert not f.covered and f.truth_altitude > f.high  # the miss of the band
@@ -142,9 +150,6 @@ def test_the_trim_split_explains_the_ascent_last_zero():
     )
     assert split.trim > 0.0 > split.slope_oscillation  # the trim delays the zero: upwards
     assert split.oscillation_altitude == f.oscillation
-    g0 = band_flight("coasting_ascent", DAMPED_SEED, DEFAULT_TOLERANCES, gravity=False)
-    assert g0.oscillation == g0.truth_altitude == g0.trim_model
-    s = band_summary([f, g0])
-    assert s.oscillations == 2
-    assert s.oscillation_covered == int(f.oscillation_covered) + int(g0.oscillation_covered)
-    assert math.isclose(s.median_trim_shift, 0.5 * (f.truth_altitude - f.oscillation))
+    s = band_summary([f])
+    assert s.oscillations == 1 and s.oscillation_covered == int(f.oscillation_covered)
+    assert s.median_trim_shift == f.truth_altitude - f.oscillation
