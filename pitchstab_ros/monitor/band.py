@@ -23,6 +23,11 @@ without a critical altitude as below every altitude (k1 -> 0+ in descent and k1 
 ascent send y -> −∞). The per-member brackets are derived once, at
 configuration, from :func:`~pitchstab_ros.physics.kernels.coasting_constants` itself, so Eqs
 11-13 stay written once.
+
+The band is the coasting theory's (no gravity). In a climb the trim that gravity forces moves
+the last zero of α above where the oscillation itself stops, by the trim over the oscillation's
+amplitude there (docs/equations.md §5.1): not a function of the vehicle's coefficients or of the
+path, so not in the band.
 """
 
 from __future__ import annotations
