@@ -116,12 +116,6 @@ def test_a_campaign_on_a_separate_scheduler(scheduler: str, tmp_path: Path) -> N
     assert ",damaged," in lines[3]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def _one_line_error(proc: subprocess.CompletedProcess[str], *words: str) -> None:
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
@@ -152,8 +146,12 @@ def test_bad_params(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("address", ["nonsense://nowhere", "tcp://127.0.0.1:{port}"])
 def test_bad_scheduler_address(tmp_path: Path, address: str) -> None:
-    address = address.format(port=_free_port())  # nobody listens there
-    _one_line_error(
-        run_cli(str(SMALL), "-o", str(tmp_path / "o"), "--scheduler", address),
-        f"--scheduler {address}",
-    )
+    # The port stays bound (not listening) while the command runs: nobody listens there, and no
+    # other process (a Dask worker of this module's cluster, say) can take it meanwhile.
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        address = address.format(port=held.getsockname()[1])
+        _one_line_error(
+            run_cli(str(SMALL), "-o", str(tmp_path / "o"), "--scheduler", address),
+            f"--scheduler {address}",
+        )
