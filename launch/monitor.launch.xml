@@ -8,7 +8,8 @@
   Parameter files are loaded in order, later files win: params_file (every node default), then the
   vehicle file. The node subscribes to its inputs relative to its namespace (velocity, altitude,
   density, thrust, ...) and publishes ~/warning, ~/coefficients, ~/forecast, ~/envelope and
-  /diagnostics (docs/interface.md).
+  /diagnostics (docs/interface.md). managed:=true starts it as a lifecycle node (the managed option of
+  pitchstab_monitor): it waits unconfigured for configure and activate (lifecycle_msgs ~/change_state).
 -->
 <launch>
   <arg name="vehicle" default="reentry_probe"
@@ -28,9 +29,20 @@
        description="namespace of the monitor, its inputs and its ~/ outputs (default: the root)"/>
   <arg name="node_name" default="pitchstab_monitor"
        description="node name; the outputs are /NAMESPACE/NODE_NAME/warning, ..."/>
+  <arg name="managed" default="false"
+       description="true: a lifecycle (managed) node, configured and activated through ~/change_state">
+    <choice value="false"/>
+    <choice value="true"/>
+  </arg>
 
   <node pkg="pitchstab_ros" exec="pitchstab_monitor" name="$(var node_name)"
-        namespace="$(var namespace)" output="screen">
+        namespace="$(var namespace)" output="screen" unless="$(var managed)">
+    <param from="$(var params_file)"/>
+    <param from="$(var vehicle_file)"/>
+    <param name="use_sim_time" value="$(var use_sim_time)"/>
+  </node>
+  <node pkg="pitchstab_ros" exec="pitchstab_monitor" name="$(var node_name)"
+        namespace="$(var namespace)" output="screen" args="--managed" if="$(var managed)">
     <param from="$(var params_file)"/>
     <param from="$(var vehicle_file)"/>
     <param name="use_sim_time" value="$(var use_sim_time)"/>

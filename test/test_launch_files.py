@@ -24,6 +24,7 @@ import setuptools
 import yaml
 
 from pitchstab_ros.monitor import config_from_parameters, load_params_files
+from pitchstab_ros.ros.process import is_managed
 from pitchstab_ros.sim.cli import main as sim_main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -130,6 +131,38 @@ def _check_substitutions(where: str, text: str, known: set[str], problems: list[
             problems.append(f"{where}: $(find-pkg-share {arg}) is not this package")
 
 
+def _check_condition(
+    where: str, e: ET.Element, sets: list[dict[str, str]], share: Path, problems: list[str]
+) -> None:
+    """``if=``/``unless=``: launch takes only true/false (or 1/0) there, for every argument set."""
+    for attr in ("if", "unless"):
+        text = e.get(attr)
+        if text is None:
+            continue
+        for values in sets:
+            try:
+                v = evaluate(text, values, share)
+            except KeyError:
+                return  # reported as an undeclared argument
+            if v.lower() not in ("true", "false", "1", "0"):
+                problems.append(f"{where}: {attr}={text!r} is {v!r}, not true or false")
+                return
+
+
+def launched_nodes(root: ET.Element, values: dict[str, str], share: Path) -> list[ET.Element]:
+    """The ``<node>`` elements launch starts with these argument values (their ``if``/``unless``
+    conditions)."""
+
+    def on(e: ET.Element) -> bool:
+        if_, unless = e.get("if"), e.get("unless")
+        true = ("true", "1")
+        if if_ is not None and evaluate(if_, values, share).lower() not in true:
+            return False
+        return unless is None or evaluate(unless, values, share).lower() not in true
+
+    return [e for e in root.findall("node") if on(e)]
+
+
 def _check_file(
     where: str, text: str, sets: list[dict[str, str]], share: Path, problems: list[str]
 ) -> None:
@@ -179,6 +212,7 @@ def launch_problems(launch_dir: Path, share: Path, executables: set[str]) -> lis
                     problems.append(f"{where}: default {a.default!r} is not one of its choices")
                 known.add(a.name)
             elif e.tag == "node":
+                _check_condition(where, e, sets, share, problems)
                 if e.get("pkg") != PKG:
                     problems.append(f"{where}: pkg {e.get('pkg')!r} is not {PKG}")
                 if e.get("exec") not in executables:
@@ -243,31 +277,39 @@ def test_launch_files_name_only_installed_things(kwargs: dict, share: Path):
     assert launch_problems(share / "launch", share, console_scripts(kwargs)) == []
 
 
-def test_monitor_launch_arguments():
+def test_monitor_launch_arguments(share: Path):
     root = _root("monitor.launch.xml")
     args = declared_args(root)
-    assert {"vehicle", "use_sim_time", "namespace"} <= set(args)
-    (node,) = root.findall("node")
-    assert node.get("exec") == "pitchstab_monitor"
-    assert node.get("namespace") == "$(var namespace)"
-    froms = [p.get("from") for p in node.findall("param") if p.get("from")]
-    # The package defaults first, then the vehicle: later files win.
-    assert [args[f[len("$(var ") : -1]].default for f in froms] == [
-        "$(find-pkg-share pitchstab_ros)/config/pitchstab.yaml",
-        "$(find-pkg-share pitchstab_ros)/config/vehicles/$(var vehicle).yaml",
-    ]
-    sim_time = [p.get("value") for p in node.findall("param") if p.get("name") == "use_sim_time"]
-    assert sim_time == ["$(var use_sim_time)"]
+    assert {"vehicle", "use_sim_time", "namespace", "managed"} <= set(args)
+    assert args["managed"].default == "false"
+    base = argument_sets(args, share)[0]
+    for managed in ("false", "true"):
+        (node,) = launched_nodes(root, dict(base, managed=managed), share)
+        assert node.get("exec") == "pitchstab_monitor"
+        assert node.get("namespace") == "$(var namespace)"
+        # ros2 launch puts ``args`` before --ros-args: what the console script reads.
+        argv = shlex.split(node.get("args", ""))
+        assert is_managed([*argv, "--ros-args", "-r", "__node:=x"]) == (managed == "true")
+        froms = [p.get("from") for p in node.findall("param") if p.get("from")]
+        # The package defaults first, then the vehicle: later files win.
+        assert [args[f[len("$(var ") : -1]].default for f in froms] == [
+            "$(find-pkg-share pitchstab_ros)/config/pitchstab.yaml",
+            "$(find-pkg-share pitchstab_ros)/config/vehicles/$(var vehicle).yaml",
+        ]
+        sim_time = [
+            p.get("value") for p in node.findall("param") if p.get("name") == "use_sim_time"
+        ]
+        assert sim_time == ["$(var use_sim_time)"]
 
 
 def test_monitor_parameters_load_for_every_vehicle_choice(share: Path):
     """The params files the monitor gets, for the defaults and each vehicle, make a valid
     configuration of that vehicle (the node's own loader and validation)."""
     root = _root("monitor.launch.xml")
-    (node,) = root.findall("node")
     sets = argument_sets(declared_args(root), share)
     assert {v["vehicle"] for v in sets} == set(declared_args(root)["vehicle"].choices)
     for values in sets:
+        (node,) = launched_nodes(root, values, share)
         files = [evaluate(p.get("from", ""), values, share) for p in node.findall("param")]
         config = config_from_parameters(load_params_files([f for f in files if f]))
         assert config.vehicle_name == values["vehicle"], files
@@ -321,7 +363,8 @@ def test_the_checker_finds_each_kind_of_problem(tmp_path: Path, kwargs: dict, sh
         """<launch>
   <arg name="vehicle" default="nope" description="x"><choice value="reentry_probe"/></arg>
   <arg name="quiet"/>
-  <node pkg="other_pkg" exec="pitchstab_nothing" name="n" namespace="$(var ns)">
+  <node pkg="other_pkg" exec="pitchstab_nothing" name="n" namespace="$(var ns)"
+        if="$(var vehicle)">
     <param from="$(find-pkg-share pitchstab_ros)/config/vehicles/$(var vehicle).yaml"/>
     <param from="$(find-pkg-share pitchstab_ros)/config/missing.yaml"/>
     <param name="x" value="$(env HOME)"/>
@@ -347,6 +390,7 @@ def test_the_checker_finds_each_kind_of_problem(tmp_path: Path, kwargs: dict, sh
         "<arg vehicel> is not declared by the included file",
         "vehicle:=no_such_vehicle is not one of",
         "element <group> not used",
+        "if='$(var vehicle)' is 'nope', not true or false",
     ):
         assert expected in problems, f"{expected!r} not reported in:\n{problems}"
     assert launch_problems(tmp_path / "empty", share, set()) == [
