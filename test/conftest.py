@@ -33,3 +33,11 @@ def _domain_id() -> str:
 os.environ["ROS_DOMAIN_ID"] = _domain_id()
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="pitchstab_roslog_"))
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    """The files with a test marked ``slow`` first, each file's tests kept together and in
+    order: the workers (``--dist loadfile``) take whole files in this order, so the long ones
+    start early and no worker is left alone with one at the end."""
+    slow = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow)  # stable: the slow files first

@@ -29,6 +29,8 @@ from pitchstab_ros.monitor import (
 from pitchstab_ros.replay import ReplayOptions, ns_to_seconds, replay_bag
 from pitchstab_ros.replay.cli import main
 
+pytestmark = pytest.mark.slow  # more than a few seconds: scheduled first (conftest)
+
 # docs/interface.md "Outputs": topic -> (type, reliability, durability, depth)
 CONTRACT_OUTPUTS = {
     "/pitchstab_monitor/warning": (

@@ -27,6 +27,8 @@ import fuzz_replay
 from pitchstab_ros.bag import open_bag
 from pitchstab_ros.replay import ReplayOptions, replay_bag
 
+pytestmark = pytest.mark.slow  # more than a few seconds: scheduled first (conftest)
+
 DEFAULT_SEED = 20261217
 SUBPROCESS_CASES = 3
 

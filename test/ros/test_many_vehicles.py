@@ -41,7 +41,7 @@ from node_harness import (
     write_params,
 )
 from rosgraph_msgs.msg import Clock
-from test_node_lifecycle import Ends, offline_monitor, same_ticks
+from test_node_lifecycle import Ends, offline_monitor, tick_difference
 from test_node_reset import DT_NS, PARAMS, T0_NS, TYPES, messages
 
 from pitchstab_ros.monitor import (
@@ -218,7 +218,7 @@ def test_outputs_never_cross_and_names_carry_the_vehicle(vehicle_range):
     # those of a monitor that got no sample: STALE as the clock goes on).
     def ticks_equal(v: Vehicle) -> None:
         r.wait(lambda: len(v.coefficients) >= len(v.want), f"{v.ns}'s {len(v.want)} ticks")
-        assert same_ticks(v.coefficients, v.want), v.ns
+        assert not (d := tick_difference(v.coefficients, v.want)), (v.ns, d)
 
     first = range(PART + 1)
     r.set_clock(T0_NS)

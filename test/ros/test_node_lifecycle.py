@@ -167,17 +167,18 @@ def offline_monitor(files) -> Monitor:
     return Monitor(config_from_parameters(params))
 
 
-def same_ticks(got: list[list[float]], want) -> bool:
-    """Coefficient vectors equal value for value (NaN equal to NaN)."""
-    if len(got) != len(want):
-        return False
-    for g, a in zip(got, want, strict=True):
+def tick_difference(got: list[list[float]], want) -> str:
+    """Where the coefficient vectors ``got`` differ from the assessments ``want`` (value for
+    value, NaN equal to NaN): empty when they are the same."""
+    for k, (g, a) in enumerate(zip(got, want, strict=False)):
         w = a.coefficient_vector()
         if len(g) != len(w) or any(
             x != y and not (math.isnan(x) and math.isnan(y)) for x, y in zip(g, w, strict=True)
         ):
-            return False
-    return True
+            return f"tick {k} of {len(want)} (t = {a.t} s, {a.reason}): got {g}, want {list(w)}"
+    if len(got) != len(want):
+        return f"{len(got)} ticks received, {len(want)} expected"
+    return ""
 
 
 def test_configure_activate_deactivate_activate_cleanup_shutdown(tmp_path):
@@ -205,7 +206,7 @@ def test_configure_activate_deactivate_activate_cleanup_shutdown(tmp_path):
         rig.publish(range(PART + 1), offline, want)
         assert len(want) > 20
         rig.wait(lambda: len(rig.coefficients) >= len(want), f"the {len(want)} ticks")
-        assert same_ticks(rig.coefficients, want)
+        assert not (d := tick_difference(rig.coefficients, want)), d
         rig.wait(lambda: rig.status("node").get("lifecycle_state") == "active", "active status")
 
         # Inactive: STALE inactive latched, inputs dropped, /diagnostics says so.
@@ -216,14 +217,27 @@ def test_configure_activate_deactivate_activate_cleanup_shutdown(tmp_path):
         n_warnings = len(rig.warnings)
         inactive = range(PART + 1, 2 * PART + 1)
         rig.publish(inactive, None, [])
-        rig.set_clock(T0_NS + inactive.stop * DT_NS)
+        # Every message of both parts has arrived, received while active or dropped while
+        # inactive (a last input of the first part, not needed by its ticks, may come after the
+        # deactivation; one still on its way would reach the next activation). The clock moves
+        # on a second at a time, so /diagnostics (1 Hz of the node clock) says it again.
+        t_clock_ns = T0_NS + inactive.stop * DT_NS
+        rig.set_clock(t_clock_ns)
 
-        def all_dropped() -> bool:
-            node = rig.status("node")
-            return all(node.get(f"dropped_while_inactive.{n}") == str(len(inactive)) for n in TYPES)
+        def counted(node: dict[str, str], n: str) -> int:
+            return int(node.get(f"received.{n}", 0)) + int(
+                node.get(f"dropped_while_inactive.{n}", 0)
+            )
 
-        rig.wait(all_dropped, "the inputs counted as dropped while inactive")
+        for _ in range(60):  # a hang guard only: each step waits for its /diagnostics
+            if all(counted(rig.status("node"), n) == inactive.stop for n in TYPES):
+                break
+            t_clock_ns += 1_000_000_000
+            rig.set_clock(t_clock_ns)
         node = rig.status("node")
+        assert all(counted(node, n) == inactive.stop for n in TYPES), node
+        for n in TYPES:  # all of the inactive part dropped (and what came late of the first)
+            assert int(node[f"dropped_while_inactive.{n}"]) >= len(inactive), (n, node)
         assert node["lifecycle_state"] == "inactive" and "inactive" in node["message"]
         stability = rig.status("stability")
         assert stability["level"] == DiagnosticStatus.STALE
@@ -231,15 +245,17 @@ def test_configure_activate_deactivate_activate_cleanup_shutdown(tmp_path):
         assert len(rig.warnings) == n_warnings  # nothing after "inactive" on ~/warning
 
         # Active again: STALE reset first (one writer: in order), then a fresh flight.
-        t_react_ns = T0_NS + inactive.stop * DT_NS  # the node clock now
+        t_react_ns = t_clock_ns  # the node clock now
         assert rig.transition(Transition.TRANSITION_ACTIVATE)
         rig.wait(lambda: len(rig.warnings) > n_warnings, "the status of the new activation")
         assert rig.reason() == "reset" and "activated again" in rig.warnings[n_warnings].message
         assert key_values(rig.warnings[n_warnings])["reason"] == "reset"  # nothing in between
         offline.reset(stamp_to_seconds(stamp_ns(t_react_ns)))
-        rig.publish(range(inactive.stop, inactive.stop + PART), offline, want)
+        first = (t_clock_ns - T0_NS) // DT_NS  # the new flight starts at the reset
+        rig.publish(range(first, first + PART), offline, want)
         rig.wait(lambda: len(rig.coefficients) >= len(want), f"the {len(want)} ticks")
-        assert same_ticks(rig.coefficients, want)  # no tick of the inactive part in between
+        # no tick of the inactive part in between
+        assert not (d := tick_difference(rig.coefficients, want)), d
 
         # Cleanup releases the publishers; shutdown ends the process with status 0.
         assert rig.transition(Transition.TRANSITION_DEACTIVATE)

@@ -12,7 +12,7 @@ import time
 import pytest
 from node_harness import CONFIG, REPO, monitor_command, write_params
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
 START_BOUND_S = 300.0  # a hang guard: eight nodes start at once, each exits at once when refused
 
