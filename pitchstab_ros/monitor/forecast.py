@@ -45,12 +45,32 @@ _U_MIN = 0.05  # constant-acceleration forecast: V never below 5 % of now
 _V_MIN_FRACTION = 0.1  # general forecast: V never below 10 % of now
 LN_ENV_MAX = 690.0  # the envelope ratio is capped at e^690 (~1e300): finite
 
+try:  # np.interp's compiled core, without its argument conversions (float64 1-D given here)
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # pragma: no cover - numpy < 2
+    _interp = np.interp
+
 
 class ForecastGrid:
     """The forecast's time grid: ``tau`` (s from now, read-only), ``unit`` (0..1), and the
     point ``i_lead`` at the scoring lead ``lead`` = min(horizon, 1 s)."""
 
-    __slots__ = ("_coef", "horizon_s", "i_lead", "lead", "powers", "tau", "unit")
+    __slots__ = (
+        "_coef",
+        "b_e",
+        "b_f",
+        "b_f_hi",
+        "b_f_lo",
+        "b_q",
+        "b_t",
+        "b_t_hi",
+        "horizon_s",
+        "i_lead",
+        "lead",
+        "powers",
+        "tau",
+        "unit",
+    )
 
     def __init__(self, horizon_s: float, points: int) -> None:
         tau = np.linspace(0.0, horizon_s, points)
@@ -64,6 +84,10 @@ class ForecastGrid:
         # (1, τ, τ²) rows: a quadratic in τ of each row of a 5x3 matrix in one np.dot
         self.powers = np.vstack((np.ones(points), tau, tau * tau))
         self._coef = np.zeros((5, 3))
+        # Work buffers of envelope_coasting (never returned), with their views made once.
+        self.b_e, self.b_f, self.b_q = np.empty(points), np.empty(points), np.empty(points)
+        self.b_t = np.zeros(points)
+        self.b_f_hi, self.b_f_lo, self.b_t_hi = self.b_f[1:], self.b_f[:-1], self.b_t[1:]
 
 
 def coasting_critical(
@@ -117,41 +141,76 @@ def envelope_coasting(
     rho0: float,
     k: tuple[float, float, float],
 ) -> np.ndarray:
-    """ln of the relative envelope along the coasting path (Eq 10 WKB), k = (k1, k2, k3)."""
+    """ln of the relative envelope along the coasting path (Eq 10 WKB), k = (k1, k2, k3).
+
+    The intermediate arrays are the grid's buffers (only the result is a new array); the
+    validity of the WKB form is tested on the path's end points where that decides it (x is
+    monotonic along the path, Q/x linear in x), on every point otherwise: the same result, bit
+    for bit, as physics.kernels.coasting_log_envelope on the interpolated path.
+    """
     k1, k2, k3 = k
-    tau = grid.tau
     sin_g = math.sin(gamma0)
     dY_total = beta * st.V * sin_g * grid.horizon_s  # Eq 9, dY/dt = βV sin γ0
     if not (abs(dY_total) > 1e-12):
-        return np.zeros(tau.shape)
+        return np.zeros(grid.tau.shape)
     # Y grid over the horizon (|ΔY| <= β|ẏ|H: V only falls when coasting), e = e^{−ΔY}.
-    e = np.exp(grid.unit * -dY_total)
+    e = np.multiply(grid.unit, -dY_total, out=grid.b_e)
+    np.exp(e, out=e)
     # Gravity-free coasting (§3): d ln V/dY = −μ C_D/(βL sin γ0), μ = μ_now e^{−ΔY}, so
     # ln V = ln V_now + κ(e − 1), κ = C_D μ_now/(βL sin γ0); dt/dY = 1/(βV sin γ0) > 0.
     kappa = vk.CD * st.rho * vk.mu_per_rho / (beta * vk.L * sin_g)
-    dtdY = np.multiply(e, -kappa)
+    dtdY = np.multiply(e, -kappa, out=grid.b_f)
     np.exp(dtdY, out=dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
-    t_of = np.empty(e.shape)
-    t_of[0] = 0.0
-    np.add(dtdY[1:], dtdY[:-1], out=t_of[1:])
+    t_of = grid.b_t
+    np.add(grid.b_f_hi, grid.b_f_lo, out=grid.b_t_hi)  # t_of[0] = 0 (set once)
     np.add.accumulate(t_of, out=t_of)  # the cumulative trapezoid (np.cumsum costs 3x more)
     t_of *= (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1))
-    x = np.interp(tau, t_of, e)
+    x = _interp(grid.tau, t_of, e)  # a new array: the result is computed in it
     x_now = st.rho / rho0
     x *= x_now  # e^{−Y} along the path in time
     if dY_total < 0.0:
         np.minimum(x, max(1.0, x_now), out=x)  # the path ends at y = 0 (ground): held there
     s = k1 + k2
     x_min = _Z_MIN * _Z_MIN / (4.0 * s) if s > 0.0 else _INF  # z >= _Z_MIN
-    lnE, Q = K.coasting_log_envelope(x, k1, k2, k3)
-    if float(Q.min()) > 0.0 and float(x.min()) >= x_min:
-        lnE -= lnE[0]
-        return lnE
+    a = k3 - k1 * k1
+    Q = np.multiply(x, a, out=grid.b_q)
+    Q += s
+    Q *= x  # §3 normal form, §7: Q = ((k3 − k1²) x + (k1 + k2)) x
+    if not _wkb_valid_on_path(x, a, s, x_min) and not (
+        float(Q.min()) > 0.0 and float(x.min()) >= x_min
+    ):
+        return _held_where_invalid(x, Q, k1, x_min)
+    lnE = np.log(Q, out=Q)
+    lnE *= 0.25
+    x *= k1
+    x -= lnE  # §7: ln E = k1 x − ¼ ln Q
+    x -= x[0]
+    return x
+
+
+def _wkb_valid_on_path(x: np.ndarray, a: float, s: float, x_min: float) -> bool:
+    """Whether Q = x (s + a x) > 0 and x >= x_min at every point of the monotonic path ``x``
+    (> 0), decided on its end points with a margin far above round-off; False when unsure."""
+    x0, x1 = x.item(0), x.item(-1)
+    lo, hi = (x0, x1) if x0 <= x1 else (x1, x0)
+    tol = 1e-9
+    return (
+        lo > 0.0
+        and lo >= x_min * (1.0 + tol)
+        and s + a * lo > tol * (abs(s) + abs(a) * lo)
+        and s + a * hi > tol * (abs(s) + abs(a) * hi)
+    )
+
+
+def _held_where_invalid(x: np.ndarray, Q: np.ndarray, k1: float, x_min: float) -> np.ndarray:
+    """ln of the relative envelope where WKB fails somewhere on the path: held at the last valid
+    value (near/above the ascent critical altitude); 0 before the first valid point (entering
+    from above) and everywhere when no point is valid."""
     valid = (Q > 0.0) & (x >= x_min)
     if not valid.any():
-        return np.zeros(tau.shape)
-    # Hold the last valid value where WKB fails (near/above the ascent critical altitude);
-    # before the first valid point (entering from above) hold 1.
+        return np.zeros(x.shape)
+    lnE = np.full(x.shape, np.nan)
+    lnE[valid] = k1 * x[valid] - 0.25 * np.log(Q[valid])  # §7
     idx = np.where(valid, np.arange(valid.size), -1)
     np.maximum.accumulate(idx, out=idx)
     ref = lnE[int(np.argmax(valid))]

@@ -1,0 +1,112 @@
+"""Instructions per forecast tick (valgrind callgrind): a figure that load on the machine does
+not move.
+
+    ./run shell python bench/callgrind_tick.py [--before REV] [--only NAME]
+
+Each flight of bench/bench_monitor.py's scenarios is pushed through Monitor under
+``valgrind --tool=callgrind``, counting only the instructions inside the assessment
+(``Monitor._assess``: the window fits, coefficients, atmosphere refit, regime, critical
+altitudes, envelope, level; called through ``functools.reduce``, whose C function callgrind's
+``--toggle-collect`` follows), over the number of assessed ticks.
+``--before REV``: the same for the whole ``pitchstab_ros`` package at git revision REV (extracted
+with ``git archive``), side by side. Each line prints the input shape (inputs x rate, tick rate).
+Needs valgrind; takes about a minute per flight and revision.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+import pickle
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def child(flight: str) -> None:
+    """Run one pickled flight (in the valgrind child): print its assessed ticks."""
+    import pitchstab_ros.monitor.monitor as M  # noqa: N812
+    from pitchstab_ros.monitor import Sample, Signal, config_from_parameters
+
+    with open(flight, "rb") as f:
+        values, raw = pickle.load(f)
+    ss = [Sample(t, Signal(name), x) for t, name, x in raw]
+    assess = M.Monitor._assess
+
+    def counted(self: M.Monitor, tk: float) -> M.Assessment:
+        # called through functools.reduce: callgrind collects inside functools_reduce only
+        return functools.reduce(lambda _a, t: assess(self, t), (tk,), None)
+
+    M.Monitor._assess = counted
+    mon = M.Monitor(config_from_parameters(values))
+    n = 0
+    for s in ss:
+        n += sum(1 for a in mon.push(s) if a.level is not M.Level.STALE or a.reason == "ok")
+    print(f"TICKS {n}")
+
+
+def per_tick(flight: str, pythonpath: str | None) -> tuple[float, int]:
+    """(instructions per assessed tick, assessed ticks) of one flight."""
+    env = dict(os.environ, PYTHONHASHSEED="0", _ROS_WHEELS_BOOTSTRAP_COMPLETE="1")
+    if pythonpath:
+        env["PYTHONPATH"] = pythonpath + os.pathsep + env.get("PYTHONPATH", "")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run(
+            ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out",
+             "--collect-atstart=no", "--toggle-collect=functools_reduce",
+             sys.executable, __file__, "--child", flight],
+            capture_output=True, text=True, env=env, check=False, timeout=1800,
+        )  # fmt: skip
+    m = re.search(r"Collected : (\d+)", out.stderr)
+    t = re.search(r"TICKS (\d+)", out.stdout)
+    if m is None or t is None:
+        raise SystemExit(f"valgrind run failed:\n{out.stdout}\n{out.stderr[-2000:]}")
+    ticks = int(t.group(1))
+    return int(m.group(1)) / ticks, ticks
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--before", help="git revision to compare with (whole pitchstab_ros package)")
+    ap.add_argument("--only", action="append", help="scenario name (repeatable); default all")
+    args = ap.parse_args()
+    if args.child:
+        child(args.child)
+        return
+    sys.path.insert(0, str(REPO / "bench"))
+    from bench_monitor import scenarios, shape
+
+    with tempfile.TemporaryDirectory() as old:
+        if args.before:
+            tar = subprocess.run(
+                ["git", "-C", str(REPO), "archive", args.before, "pitchstab_ros"],
+                capture_output=True, check=True,
+            ).stdout  # fmt: skip
+            subprocess.run(["tar", "-x", "-C", old], input=tar, check=True)
+        head = f"{'scenario':32s} {'input shape':26s} {'ticks':>6s} {'instr/tick':>12s}"
+        if args.before:
+            head += f" {'before':>12s} {'before/now':>10s}"
+        print(head)
+        for name, cfg, ss in scenarios():
+            if args.only and name not in args.only:
+                continue
+            flight = str(Path(old) / "flight.pickle")
+            with open(flight, "wb") as f:
+                pickle.dump((cfg.values, [(s.t, s.signal.value, s.value) for s in ss]), f)
+            now, ticks = per_tick(flight, None)
+            line = f"{name:32s} {shape(cfg, ss):26s} {ticks:6d} {now:12.0f}"
+            if args.before:
+                was, _t = per_tick(flight, old)
+                line += f" {was:12.0f} {was / now:10.2f}"
+            print(line, flush=True)
+    print("(instructions of Monitor._assess per assessed tick, callgrind; forecast.points = 200)")
+
+
+if __name__ == "__main__":
+    main()
