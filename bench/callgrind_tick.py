@@ -50,14 +50,15 @@ def child(flight: str) -> None:
     print(f"TICKS {n}")
 
 
-def per_tick(flight: str, pythonpath: str | None) -> tuple[float, int]:
-    """(instructions per assessed tick, assessed ticks) of one flight."""
+def per_tick(flight: str, pythonpath: str | None, keep: str | None = None) -> tuple[float, int]:
+    """(instructions per assessed tick, assessed ticks) of one flight; ``keep``: a path for
+    callgrind's output (for callgrind_annotate)."""
     env = dict(os.environ, PYTHONHASHSEED="0", _ROS_WHEELS_BOOTSTRAP_COMPLETE="1")
     if pythonpath:
         env["PYTHONPATH"] = pythonpath + os.pathsep + env.get("PYTHONPATH", "")
     with tempfile.TemporaryDirectory() as tmp:
         out = subprocess.run(
-            ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out",
+            ["valgrind", "--tool=callgrind", f"--callgrind-out-file={keep or tmp + '/cg.out'}",
              "--collect-atstart=no", "--toggle-collect=functools_reduce",
              sys.executable, __file__, "--child", flight],
             capture_output=True, text=True, env=env, check=False, timeout=1800,
@@ -75,6 +76,7 @@ def main() -> None:
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--before", help="git revision to compare with (whole pitchstab_ros package)")
     ap.add_argument("--only", action="append", help="scenario name (repeatable); default all")
+    ap.add_argument("--keep", help="directory for callgrind's output files (callgrind_annotate)")
     args = ap.parse_args()
     if args.child:
         child(args.child)
@@ -99,7 +101,11 @@ def main() -> None:
             flight = str(Path(old) / "flight.pickle")
             with open(flight, "wb") as f:
                 pickle.dump((cfg.values, [(s.t, s.signal.value, s.value) for s in ss]), f)
-            now, ticks = per_tick(flight, None)
+            keep = None
+            if args.keep:
+                Path(args.keep).mkdir(parents=True, exist_ok=True)
+                keep = str(Path(args.keep) / f"{name.split()[0]}-{len(ss)}.callgrind")
+            now, ticks = per_tick(flight, None, keep)
             line = f"{name:32s} {shape(cfg, ss):26s} {ticks:6d} {now:12.0f}"
             if args.before:
                 was, _t = per_tick(flight, old)
