@@ -37,18 +37,32 @@ def solve_fit(S: Sequence[float], n: int, deg: int, invW: float) -> tuple[float,
     ``invW`` = 1/W (1/s). A singular system falls back to a lower degree.
     """
     S1, S2, S3, S4, B0, B1, B2 = S
-    S0 = float(n)
+    return _solve(B0, S1, S2, S3, S4, B1, B2, float(n), deg, invW)
+
+
+def _solve(
+    B0: float,
+    S1: float,
+    S2: float,
+    S3: float,
+    S4: float,
+    B1: float,
+    B2: float,
+    S0: float,
+    deg: int,
+    invW: float,
+) -> tuple[float, float, float]:
+    """:func:`solve_fit` on the sums in the order of the rows of :func:`window_fits`."""
     if deg >= 2:
         # 3x3 normal equations by Cramer's rule (well conditioned: s in [-5, 0]).
-        m00, m01, m02, m11, m12, m22 = S0, S1, S2, S2, S3, S4
-        c00 = m11 * m22 - m12 * m12
-        c01 = m02 * m12 - m01 * m22
-        c02 = m01 * m12 - m02 * m11
-        det = m00 * c00 + m01 * c01 + m02 * c02
+        c00 = S2 * S4 - S3 * S3
+        c01 = S2 * S3 - S1 * S4
+        c02 = S1 * S3 - S2 * S2
+        det = S0 * c00 + S1 * c01 + S2 * c02
         if abs(det) > 1e-9 * abs(S0 * S2 * S4):
-            c11 = m00 * m22 - m02 * m02
-            c12 = m01 * m02 - m00 * m12
-            c22 = m00 * m11 - m01 * m01
+            c11 = S0 * S4 - S2 * S2
+            c12 = S1 * S2 - S0 * S3
+            c22 = S0 * S2 - S1 * S1
             a0 = (c00 * B0 + c01 * B1 + c02 * B2) / det
             a1 = (c01 * B0 + c11 * B1 + c12 * B2) / det
             a2 = (c02 * B0 + c12 * B1 + c22 * B2) / det
@@ -83,7 +97,7 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
             fits[ch.name] = (float(ch.xb[hi - 1]), 0.0, 0.0, 1, 0.0)
             continue
         segs.append(ch.xtb[:, lo:hi])  # (values, stamps)
-        seg_ch.append((ch, n, ts[hi - 1] - ts[lo]))
+        seg_ch.append((ch.name, n, ts[hi - 1] - ts[lo]))
         starts.append(pos)
         pos += n
     if seg_ch:
@@ -94,10 +108,11 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
         s -= tk
         s *= invW
         np.multiply(s, s, out=M[2])
-        np.multiply(M[1:3], M[2], out=M[3:5])  # s³ = s s², s⁴ = s² s²
-        np.multiply(M[1:3], M[0], out=M[5:7])  # x s, x s²
+        s12 = M[1:3]
+        np.multiply(s12, M[2], out=M[3:5])  # s³ = s s², s⁴ = s² s²
+        np.multiply(s12, M[0], out=M[5:7])  # x s, x s²
         sums = np.add.reduceat(M, starts, axis=1).T.tolist()
-        for (ch, n, span), (B0, S1, S2, S3, S4, B1, B2) in zip(seg_ch, sums, strict=True):
-            x, xd, xdd = solve_fit((S1, S2, S3, S4, B0, B1, B2), n, min(deg, n - 1), invW)
-            fits[ch.name] = (x, xd, xdd, n, span)
+        for (name, n, span), row in zip(seg_ch, sums, strict=True):
+            x, xd, xdd = _solve(*row, float(n), deg if deg < n else n - 1, invW)
+            fits[name] = (x, xd, xdd, n, span)
     return fits

@@ -74,14 +74,13 @@ _ASSESSMENT_DEFAULTS: dict[str, object] = {
 }
 
 
-def _assessment(**values: object) -> Assessment:
+def _assessment(values: dict[str, object]) -> Assessment:
     """Build an :class:`Assessment` without the frozen dataclass's per-field ``__setattr__``
-    (6 µs of a 100 µs tick): defaults, then ``values``; every field without a default
-    (t, level, reason, message) and the envelope arrays must be given."""
+    (6 µs of a 100 µs tick): ``values`` (a new dict: every field without a default (t, level,
+    reason, message) and the envelope arrays must be in it, after the defaults) becomes its
+    ``__dict__``."""
     a = object.__new__(Assessment)
-    d = a.__dict__
-    d.update(_ASSESSMENT_DEFAULTS)
-    d.update(values)
+    object.__setattr__(a, "__dict__", values)
     return a
 
 
@@ -521,47 +520,50 @@ class Monitor:
                 (level, reason, message, held),
             )  # fmt: skip
         return _assessment(
-            **extra,
-            t=tk,
-            level=level,
-            reason=reason,
-            message=message,
-            regime=regime,
-            b=b,
-            c=c,
-            c_dot=c_dot,
-            damping_ratio=zeta,
-            natural_frequency=wn,
-            sonin_indicator=sonin,
-            envelope_rate=r,
-            effective_damping_ratio=zeta_eff,
-            mu=K.mu(vk, st.rho),
-            k1=k1,
-            k2=k2,
-            k3=k3,
-            critical_altitude_m=y_ex,
-            critical_altitude_paper_m=y_paper,
-            critical_altitude_allen_m=y_allen,
-            time_to_critical_s=t_crit,
-            envelope_ratio_at_horizon=ratio,
-            envelope_time=env_time,
-            envelope=envelope,
-            V=st.V,
-            V_dot=st.V_d,
-            altitude=st.y,
-            climb_rate=st.y_d,
-            rho=st.rho,
-            rho_dot=st.rho * st.l1,
-            T=st.T,
-            T_dot=st.T_d,
-            gamma0=gamma0,
-            rho0=rho0 if math.isfinite(rho0) else _NAN,
-            beta=beta,
-            alpha_amplitude=amp,
-            forecast_score=self._score.score,
-            forecast_scored=self._score.scored,
-            level_held=held,
-            critical_altitude_low_m=band[0],
-            critical_altitude_high_m=band[1],
-            time_to_critical_low_s=band[2],
+            {
+                **_ASSESSMENT_DEFAULTS,
+                **extra,
+                "t": tk,
+                "level": level,
+                "reason": reason,
+                "message": message,
+                "regime": regime,
+                "b": b,
+                "c": c,
+                "c_dot": c_dot,
+                "damping_ratio": zeta,
+                "natural_frequency": wn,
+                "sonin_indicator": sonin,
+                "envelope_rate": r,
+                "effective_damping_ratio": zeta_eff,
+                "mu": K.mu(vk, st.rho),
+                "k1": k1,
+                "k2": k2,
+                "k3": k3,
+                "critical_altitude_m": y_ex,
+                "critical_altitude_paper_m": y_paper,
+                "critical_altitude_allen_m": y_allen,
+                "time_to_critical_s": t_crit,
+                "envelope_ratio_at_horizon": ratio,
+                "envelope_time": env_time,
+                "envelope": envelope,
+                "V": st.V,
+                "V_dot": st.V_d,
+                "altitude": st.y,
+                "climb_rate": st.y_d,
+                "rho": st.rho,
+                "rho_dot": st.rho * st.l1,
+                "T": st.T,
+                "T_dot": st.T_d,
+                "gamma0": gamma0,
+                "rho0": rho0 if math.isfinite(rho0) else _NAN,
+                "beta": beta,
+                "alpha_amplitude": amp,
+                "forecast_score": self._score.score,
+                "forecast_scored": self._score.scored,
+                "level_held": held,
+                "critical_altitude_low_m": band[0],
+                "critical_altitude_high_m": band[1],
+                "time_to_critical_low_s": band[2],
+            }
         )
