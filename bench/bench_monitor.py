@@ -9,9 +9,10 @@ push plus the whole forecast tick: fits, coefficients, atmosphere refit when due
 critical altitudes, the 200-point envelope, the level), every tick of the flight counted, so the
 refit ticks are in the p99. Each line prints its input shape (inputs x rate, ticks at
 forecast.rate_hz). Two baselines in the same run say how fast the machine is at that moment:
-np.exp on 200 points, and the monitor as it was at git revision ``--before`` (default 86a91af,
-before issue 10; loaded from git, skipped when git or the revision is missing) on the same
-samples: the "x before" columns are its tick CPU median and p99 / this one's.
+np.exp on 200 points, and the whole pitchstab_ros package as it was at git revision ``--before``
+(default 56941ec, before this round's faster tick; extracted with git archive and run in a child
+process, skipped when git or the revision is missing) on the same samples: the "x before"
+columns are its tick CPU median and p99 / this one's.
 Targets (issue 10 point 3): the forecast tick median <= 30 µs, p99 <= 100 µs.
 ``--band``: the coasting flights with and without the critical altitude's tolerance band
 (``vehicle.tolerance.*``, issue 12: <= +30 µs median over the plain tick), runs interleaved.
@@ -21,9 +22,12 @@ from __future__ import annotations
 
 import argparse
 import gc
+import json
 import math
+import os
 import subprocess
 import sys
+import tempfile
 import time
 import types
 from pathlib import Path
@@ -91,22 +95,29 @@ def scenarios():
 REPO = Path(__file__).resolve().parents[1]
 
 
-def monitor_before(rev: str):
-    """The Monitor class of pitchstab_ros/monitor/monitor.py at git revision ``rev`` (run with
-    today's config, messages and types), or None when git or the revision is not there."""
+def before_tree(rev: str, into: str) -> bool:
+    """Extract the whole ``pitchstab_ros`` package at git revision ``rev`` into ``into``; False
+    when git or the revision is not there."""
     try:
-        src = subprocess.run(
-            ["git", "-C", str(REPO), "show", f"{rev}:pitchstab_ros/monitor/monitor.py"],
-            capture_output=True, text=True, check=True, timeout=30,
+        tar = subprocess.run(
+            ["git", "-C", str(REPO), "archive", rev, "pitchstab_ros"],
+            capture_output=True, check=True, timeout=60,
         ).stdout  # fmt: skip
+        subprocess.run(["tar", "-x", "-C", into], input=tar, check=True, timeout=60)
     except (OSError, subprocess.SubprocessError):
-        return None
-    name = "pitchstab_ros.monitor._before"
-    mod = types.ModuleType(name)
-    mod.__package__ = "pitchstab_ros.monitor"
-    sys.modules[name] = mod
-    exec(compile(src, f"{rev}:pitchstab_ros/monitor/monitor.py", "exec"), mod.__dict__)
-    return mod.Monitor
+        return False
+    return True
+
+
+def measure_before(tree: str, name: str, repeat: int) -> np.ndarray:
+    """The tick CPU times (µs) of scenario ``name`` with the package in ``tree`` (a child
+    process, so that every module is the old one: monitor, filter, forecast, kernels, ...)."""
+    env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = subprocess.run(
+        [sys.executable, __file__, "--child", name, "--repeat", str(repeat)],
+        capture_output=True, text=True, check=True, env=env, timeout=1800,
+    ).stdout  # fmt: skip
+    return np.array(json.loads(out.splitlines()[-1]))
 
 
 def shape(cfg, ss) -> str:
@@ -210,7 +221,8 @@ def band_cost(repeat: int, exp200: float) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs of each flight (default 3)")
-    ap.add_argument("--before", default="86a91af", help="git revision of the baseline monitor")
+    ap.add_argument("--before", default="56941ec", help="git revision of the baseline monitor")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument(
         "--band",
         action="store_true",
@@ -222,7 +234,14 @@ def main() -> None:
         print(f"numpy baseline: np.exp on 200 points {exp200:.2f} µs")
         band_cost(args.repeat, exp200)
         return
-    before = monitor_before(args.before)
+    if args.child:  # in the child of measure_before: the tick CPU times of one scenario
+        for name, cfg, ss in scenarios():
+            if name == args.child:
+                print(json.dumps(measure(Monitor, cfg, ss, args.repeat)[2].tolist()))
+                return
+        raise SystemExit(f"no scenario {args.child!r}")
+    tmp = tempfile.TemporaryDirectory()
+    before = tmp.name if before_tree(args.before, tmp.name) else None
     print(f"numpy baseline: np.exp on 200 points {baseline():.2f} µs")
     if before is None:
         print(f"(no baseline monitor: git revision {args.before} not available)")
@@ -235,7 +254,7 @@ def main() -> None:
         ps, pt, ct, regimes = measure(Monitor, cfg, ss, args.repeat)
         ratio = "-"
         if before is not None:
-            _b1, _b2, cb, _r = measure(before, cfg, ss, args.repeat)
+            cb = measure_before(before, name, args.repeat)
             ratio = (
                 f"{np.median(cb) / np.median(ct):.2f}"
                 f" {np.percentile(cb, 99) / np.percentile(ct, 99):5.2f}"

@@ -26,6 +26,9 @@ from .channel import Channel
 
 __all__ = ["Fit", "solve_fit", "window_fits"]
 
+# np.concatenate without its __array_function__ dispatch (plain float64 arrays here)
+_concatenate = getattr(np.concatenate, "_implementation", np.concatenate)
+
 # A fit at the tick: (value, first and second time derivative, samples used, their span s).
 Fit = tuple[float, float, float, int, float]
 
@@ -54,19 +57,9 @@ def _solve(
 ) -> tuple[float, float, float]:
     """:func:`solve_fit` on the sums in the order of the rows of :func:`window_fits`."""
     if deg >= 2:
-        # 3x3 normal equations by Cramer's rule (well conditioned: s in [-5, 0]).
-        c00 = S2 * S4 - S3 * S3
-        c01 = S2 * S3 - S1 * S4
-        c02 = S1 * S3 - S2 * S2
-        det = S0 * c00 + S1 * c01 + S2 * c02
-        if abs(det) > 1e-9 * abs(S0 * S2 * S4):
-            c11 = S0 * S4 - S2 * S2
-            c12 = S1 * S2 - S0 * S3
-            c22 = S0 * S2 - S1 * S1
-            a0 = (c00 * B0 + c01 * B1 + c02 * B2) / det
-            a1 = (c01 * B0 + c11 * B1 + c12 * B2) / det
-            a2 = (c02 * B0 + c12 * B1 + c22 * B2) / det
-            return a0, a1 * invW, 2.0 * a2 * invW * invW
+        inv = _cofactors(S0, S1, S2, S3, S4)
+        if inv is not None:
+            return _apply(inv, B0, B1, B2, invW)
         deg = 1
     if deg == 1:
         det = S0 * S2 - S1 * S1
@@ -77,9 +70,38 @@ def _solve(
     return B0 / S0, 0.0, 0.0
 
 
+# The cofactors of the 3x3 normal matrix and its determinant, or None when (nearly) singular.
+_Cofactors = tuple[float, float, float, float, float, float, float] | None
+
+
+def _cofactors(S0: float, S1: float, S2: float, S3: float, S4: float) -> _Cofactors:
+    """Cramer's rule for the 3x3 normal equations (well conditioned: s in [-5, 0]): the
+    cofactors and det of [[S0, S1, S2], [S1, S2, S3], [S2, S3, S4]]; None when det <= 1e-9 ×
+    the product of its diagonal (then a lower degree)."""
+    c00 = S2 * S4 - S3 * S3
+    c01 = S2 * S3 - S1 * S4
+    c02 = S1 * S3 - S2 * S2
+    det = S0 * c00 + S1 * c01 + S2 * c02
+    if not abs(det) > 1e-9 * abs(S0 * S2 * S4):
+        return None
+    return c00, c01, c02, S0 * S4 - S2 * S2, S1 * S2 - S0 * S3, S0 * S2 - S1 * S1, det
+
+
+def _apply(
+    inv: tuple[float, ...], B0: float, B1: float, B2: float, invW: float
+) -> tuple[float, float, float]:
+    """(x, x', x'') of the quadratic fit from the cofactors and the sums Σx, Σxs, Σxs²."""
+    c00, c01, c02, c11, c12, c22, det = inv
+    a0 = (c00 * B0 + c01 * B1 + c02 * B2) / det
+    a1 = (c01 * B0 + c11 * B1 + c12 * B2) / det
+    a2 = (c02 * B0 + c12 * B1 + c22 * B2) / det
+    return a0, a1 * invW, 2.0 * a2 * invW * invW
+
+
 def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> dict[str, Fit]:
     """The local polynomial of every channel at ``tk`` (s) over the window ``W`` (s), degree
-    ``deg``: one numpy pass for all."""
+    ``deg``: one numpy pass for all; inputs sampled at the same stamps share the solution of
+    their (identical) normal matrix."""
     invW = 1.0 / W
     nmin = deg + 2
     fits: dict[str, Fit] = {}
@@ -100,19 +122,29 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
         seg_ch.append((ch.name, n, ts[hi - 1] - ts[lo]))
         starts.append(pos)
         pos += n
-    if seg_ch:
-        # rows: x, s = (t - tk)/W, s², s³, s⁴, x s, x s² (every product as before, bit for bit)
-        M = np.empty((7, pos))
-        np.concatenate(segs, axis=1, out=M[:2])
-        s = M[1]
-        s -= tk
-        s *= invW
-        np.multiply(s, s, out=M[2])
-        s12 = M[1:3]
-        np.multiply(s12, M[2], out=M[3:5])  # s³ = s s², s⁴ = s² s²
-        np.multiply(s12, M[0], out=M[5:7])  # x s, x s²
-        sums = np.add.reduceat(M, starts, axis=1).T.tolist()
-        for (name, n, span), row in zip(seg_ch, sums, strict=True):
-            x, xd, xdd = _solve(*row, float(n), deg if deg < n else n - 1, invW)
-            fits[name] = (x, xd, xdd, n, span)
+    if not seg_ch:
+        return fits
+    # rows: x, s = (t - tk)/W, s², s³, s⁴, x s, x s² (every product as before, bit for bit)
+    M = np.empty((7, pos))
+    _concatenate(segs, axis=1, out=M[:2])
+    x, s, s2, s3, s4, xs, xs2 = M[0], M[1], M[2], M[3], M[4], M[5], M[6]  # (no iteration)
+    s -= tk
+    s *= invW
+    np.multiply(s, s, out=s2)
+    np.multiply(s, s2, out=s3)
+    np.multiply(s2, s2, out=s4)
+    np.multiply(s, x, out=xs)
+    np.multiply(s2, x, out=xs2)
+    sums = np.add.reduceat(M, starts, axis=1).T.tolist()
+    key, inv = None, None
+    for (name, n, span), row in zip(seg_ch, sums, strict=True):
+        d = deg if deg < n else n - 1
+        if d == 2:
+            B0, S1, S2, S3, S4, B1, B2 = row
+            if key != (n, S1, S2, S3, S4):  # the last channel's stamps: its cofactors
+                key, inv = (n, S1, S2, S3, S4), _cofactors(float(n), S1, S2, S3, S4)
+            if inv is not None:
+                fits[name] = (*_apply(inv, B0, B1, B2, invW), n, span)
+                continue
+        fits[name] = (*_solve(*row, float(n), d, invW), n, span)
     return fits

@@ -49,6 +49,8 @@ try:  # np.interp's compiled core, without its argument conversions (float64 1-D
     from numpy._core.multiarray import interp as _interp
 except ImportError:  # pragma: no cover - numpy < 2
     _interp = np.interp
+_mul = np.multiply
+_QUARTER = np.array(0.25)  # a 0-d array: no conversion of the constant at each call
 
 
 class ForecastGrid:
@@ -154,37 +156,43 @@ def envelope_coasting(
     if not (abs(dY_total) > 1e-12):
         return np.zeros(grid.tau.shape)
     # Y grid over the horizon (|ΔY| <= β|ẏ|H: V only falls when coasting), e = e^{−ΔY}.
-    e = np.multiply(grid.unit, -dY_total, out=grid.b_e)
-    np.exp(e, out=e)
+    # (ufuncs called with their out array: a third cheaper than the in-place operators)
+    e = _mul(grid.unit, -dY_total, grid.b_e)
+    np.exp(e, e)
     # Gravity-free coasting (§3): d ln V/dY = −μ C_D/(βL sin γ0), μ = μ_now e^{−ΔY}, so
     # ln V = ln V_now + κ(e − 1), κ = C_D μ_now/(βL sin γ0); dt/dY = 1/(βV sin γ0) > 0.
     kappa = vk.CD * st.rho * vk.mu_per_rho / (beta * vk.L * sin_g)
-    dtdY = np.multiply(e, -kappa, out=grid.b_f)
-    np.exp(dtdY, out=dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
+    dtdY = _mul(e, -kappa, grid.b_f)
+    np.exp(dtdY, dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
     t_of = grid.b_t
-    np.add(grid.b_f_hi, grid.b_f_lo, out=grid.b_t_hi)  # t_of[0] = 0 (set once)
+    np.add(grid.b_f_hi, grid.b_f_lo, grid.b_t_hi)  # t_of[0] = 0 (set once)
     np.add.accumulate(t_of, out=t_of)  # the cumulative trapezoid (np.cumsum costs 3x more)
-    t_of *= (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1))
+    _mul(t_of, (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1)), t_of)
     x = _interp(grid.tau, t_of, e)  # a new array: the result is computed in it
     x_now = st.rho / rho0
-    x *= x_now  # e^{−Y} along the path in time
+    _mul(x, x_now, x)  # e^{−Y} along the path in time
+    # x is monotonic along the path when t(Y) is finite (non-decreasing): its end points
+    # bound it (with a margin for the interpolation's round-off)
+    monotonic = math.isfinite(t_of.item(-1))
     if dY_total < 0.0:
-        np.minimum(x, max(1.0, x_now), out=x)  # the path ends at y = 0 (ground): held there
+        cap = max(1.0, x_now)
+        if not (monotonic and x.item(-1) < cap * (1.0 - 1e-9)):  # else nothing to hold
+            np.minimum(x, cap, out=x)  # the path ends at y = 0 (ground): held there
     s = k1 + k2
     x_min = _Z_MIN * _Z_MIN / (4.0 * s) if s > 0.0 else _INF  # z >= _Z_MIN
     a = k3 - k1 * k1
-    Q = np.multiply(x, a, out=grid.b_q)
-    Q += s
-    Q *= x  # §3 normal form, §7: Q = ((k3 − k1²) x + (k1 + k2)) x
-    if not _wkb_valid_on_path(x, a, s, x_min) and not (
+    Q = _mul(x, a, grid.b_q)
+    np.add(Q, s, Q)
+    _mul(Q, x, Q)  # §3 normal form, §7: Q = ((k3 − k1²) x + (k1 + k2)) x
+    if not (monotonic and _wkb_valid_on_path(x, a, s, x_min)) and not (
         float(Q.min()) > 0.0 and float(x.min()) >= x_min
     ):
         return _held_where_invalid(x, Q, k1, x_min)
-    lnE = np.log(Q, out=Q)
-    lnE *= 0.25
-    x *= k1
-    x -= lnE  # §7: ln E = k1 x − ¼ ln Q
-    x -= x[0]
+    lnE = np.log(Q, Q)
+    _mul(lnE, _QUARTER, lnE)
+    _mul(x, k1, x)
+    np.subtract(x, lnE, x)  # §7: ln E = k1 x − ¼ ln Q
+    np.subtract(x, x.item(0), x)
     return x
 
 

@@ -491,9 +491,10 @@ class Monitor:
         env_rel = None
         ratio = _NAN
         if lnenv is not None:
-            np.minimum(lnenv, LN_ENV_MAX, out=lnenv)  # NaN stays NaN
+            if np.fmax.reduce(lnenv) > LN_ENV_MAX:  # (NaN ignored; half the cost of the cap)
+                np.minimum(lnenv, LN_ENV_MAX, out=lnenv)  # NaN stays NaN
             env_rel = np.exp(lnenv, out=lnenv)  # lnenv is this tick's own array
-            ratio = float(env_rel[-1])
+            ratio = env_rel.item(-1)
         amp = _NAN
         if cfg.alpha_enabled:
             amp = alpha_amplitude(self._channels["alpha"], tk, wn if c > 0.0 else 0.0, self._stale)

@@ -65,7 +65,9 @@ def test_every_assessment_is_the_one_before_bit_for_bit(tmp_path: Path) -> None:
         ["git", "-C", str(REPO), "archive", REV, "pitchstab_ros"], capture_output=True, check=True
     ).stdout
     subprocess.run(["tar", "-x", "-C", str(old)], input=tar, check=True)
-    flights = [(cfg.values, [(s.t, s.signal.value, s.value) for s in ss]) for _n, cfg, ss in FLIGHTS]
+    flights = [
+        (cfg.values, [(s.t, s.signal.value, s.value) for s in ss]) for _n, cfg, ss in FLIGHTS
+    ]
     (tmp_path / "in.pickle").write_bytes(pickle.dumps(flights))
     env = dict(os.environ, PYTHONPATH=str(old))
     subprocess.run(
