@@ -128,8 +128,8 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
     M = np.empty((7, pos))
     _concatenate(segs, axis=1, out=M[:2])
     x, s, s2, s3, s4, xs, xs2 = M[0], M[1], M[2], M[3], M[4], M[5], M[6]  # (no iteration)
-    s -= tk
-    s *= invW
+    np.subtract(s, tk, s)
+    np.multiply(s, invW, s)
     np.multiply(s, s, out=s2)
     np.multiply(s, s2, out=s3)
     np.multiply(s2, s2, out=s4)

@@ -66,6 +66,8 @@ class ForecastGrid:
         "b_q",
         "b_t",
         "b_t_hi",
+        "coef_flat",
+        "dt",
         "horizon_s",
         "i_lead",
         "lead",
@@ -86,6 +88,8 @@ class ForecastGrid:
         # (1, τ, τ²) rows: a quadratic in τ of each row of a 5x3 matrix in one np.dot
         self.powers = np.vstack((np.ones(points), tau, tau * tau))
         self._coef = np.zeros((5, 3))
+        self.coef_flat = self._coef.reshape(-1)  # a view
+        self.dt = float(tau[1] - tau[0]) if points > 1 else 0.0  # the grid's step, s
         # Work buffers of envelope_coasting (never returned), with their views made once.
         self.b_e, self.b_f, self.b_q = np.empty(points), np.empty(points), np.empty(points)
         self.b_t = np.zeros(points)
@@ -267,12 +271,13 @@ def envelope_general(
             out[:n] = 0.0
             return out, t_unstable
     # Liouville Ω² = c − b²/4 − ḃ/2 (§7), ḃ by differences on the uniform grid.
-    dt = float(tau[1] - tau[0])
+    dt = grid.dt
     b_dot = np.empty(n)
-    np.subtract(b_t[2:], b_t[:-2], out=b_dot[1:-1])
-    b_dot[1:-1] *= 0.5 / dt
-    b_dot[0] = (b_t[1] - b_t[0]) / dt
-    b_dot[-1] = (b_t[-1] - b_t[-2]) / dt
+    inner = b_dot[1:-1]
+    np.subtract(b_t[2:], b_t[:-2], inner)
+    _mul(inner, 0.5 / dt, inner)
+    b_dot[0] = (b_t.item(1) - b_t.item(0)) / dt
+    b_dot[-1] = (b_t.item(-1) - b_t.item(-2)) / dt
     om2 = K.liouville_omega2(b_t, c_t, b_dot)
     if not float(om2.min()) > 0.0:
         om2 = c_t  # overdamped somewhere: the simple form
@@ -306,29 +311,32 @@ def _bc_unclamped(
     if T > 0.0 and Td != 0.0 and T + Td * H < 0.0:
         return None
     A1, A2, A3, A4, m = vk.A1, vk.A2, vk.A3, vk.A4, vk.m
-    C = grid._coef
-    C[0, 0], C[0, 1] = V, Vd  # V(τ)
-    C[1, 0] = rho * (A1 * V * V + A4 * (Vd + l1 * V) - A3 * T)  # Eq 6, P
-    C[1, 1] = rho * (2.0 * A1 * V * Vd + A4 * l1 * Vd - A3 * Tl)
-    C[1, 2] = rho * A1 * Vd * Vd
     q = A2 * rho * rho  # Eq 6, Q = A2 ρ0² V²
-    C[2, 0], C[2, 1], C[2, 2] = q * V * V, 2.0 * q * V * Vd, q * Vd * Vd
-    C[3, 0], C[3, 1] = vk.B1 * rho * V, vk.B1 * rho * Vd  # Eq 5, B1 ρ0 V
-    C[4, 0], C[4, 1] = T / m, Tl / m  # T(τ)/m
-    rows = np.dot(C, grid.powers)
-    V_t, P, Q, b_t, T_m = rows
-    E = np.multiply(grid.tau, l1)
-    np.exp(E, out=E)
-    b_t *= E
-    P *= E
-    E *= E
-    Q *= E
-    c_t = np.subtract(P, Q, out=P)
-    T_m /= V_t
-    b_t += T_m  # Eq 5, + T/(mV)
-    np.multiply(V_t, V_t, out=Q)
-    np.divide((Td * V - T * Vd) / m, Q, out=Q)
-    c_t += Q  # Eq 6, + (Ṫ V − T V̇)/(m V²)
+    B1 = vk.B1
+    # the rows of the 5x3 coefficient matrix, written through its flat view in one assignment
+    grid.coef_flat[:] = (
+        V, Vd, 0.0,  # V(τ)
+        rho * (A1 * V * V + A4 * (Vd + l1 * V) - A3 * T),  # Eq 6, P
+        rho * (2.0 * A1 * V * Vd + A4 * l1 * Vd - A3 * Tl),
+        rho * A1 * Vd * Vd,
+        q * V * V, 2.0 * q * V * Vd, q * Vd * Vd,  # Eq 6, Q
+        B1 * rho * V, B1 * rho * Vd, 0.0,  # Eq 5, B1 ρ0 V
+        T / m, Tl / m, 0.0,  # T(τ)/m
+    )  # fmt: skip
+    rows = np.dot(grid._coef, grid.powers)
+    V_t, P, Q, b_t, T_m = rows[0], rows[1], rows[2], rows[3], rows[4]  # (no iteration)
+    E = _mul(grid.tau, l1)
+    np.exp(E, E)
+    _mul(b_t, E, b_t)
+    _mul(P, E, P)
+    _mul(E, E, E)
+    _mul(Q, E, Q)
+    c_t = np.subtract(P, Q, P)
+    np.divide(T_m, V_t, T_m)
+    np.add(b_t, T_m, b_t)  # Eq 5, + T/(mV)
+    _mul(V_t, V_t, Q)
+    np.divide((Td * V - T * Vd) / m, Q, Q)
+    np.add(c_t, Q, c_t)  # Eq 6, + (Ṫ V − T V̇)/(m V²)
     return b_t, c_t
 
 

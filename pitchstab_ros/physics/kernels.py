@@ -384,18 +384,20 @@ def wkb_log_envelope(
     ``dt``: its uniform step, if it is uniform. b: 1/s, same length as t. Arrays.
     No validation: callers guarantee finite, physical inputs.
     """
+    # (ufuncs with their out array, np.add.accumulate for np.cumsum: the same sums, cheaper)
     out = np.log(omega2)
-    out *= -0.25
-    out += 0.25 * math.log(float(omega2[0]))  # ¼ ln(Ω²(t0)/Ω²)  §7
-    trap = b[1:] + b[:-1]
+    np.multiply(out, -0.25, out)
+    np.add(out, 0.25 * math.log(omega2.item(0)), out)  # ¼ ln(Ω²(t0)/Ω²)  §7
+    trap = np.add(b[1:], b[:-1])
     if dt is None:
-        trap *= np.diff(t)
-        np.cumsum(trap, out=trap)
-        trap *= -0.25
+        np.multiply(trap, np.diff(t), trap)
+        np.add.accumulate(trap, out=trap)
+        np.multiply(trap, -0.25, trap)
     else:
-        np.cumsum(trap, out=trap)
-        trap *= -0.25 * dt
-    out[1:] += trap  # − ½∫b dt (trapezoid)  §7
+        np.add.accumulate(trap, out=trap)
+        np.multiply(trap, -0.25 * dt, trap)
+    tail = out[1:]
+    np.add(tail, trap, tail)  # − ½∫b dt (trapezoid)  §7
     return out
 
 
