@@ -502,7 +502,7 @@ class Monitor:
         envelope = env_time = _EMPTY
         if env_rel is not None:
             envelope = env_rel * amp if amp > 0.0 else env_rel
-            envelope.flags.writeable = False
+            envelope.setflags(write=False)  # (cheaper than through .flags)
             env_time = self._grid.tau
         growing = self._growth.update(tk, c > 0.0 and sonin < 0.0, cfg.debounce_s)
         level, reason, message, held = self._hold.update(
