@@ -40,15 +40,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # flights
 from monitor_flights import (
     LIGHT_DAMPED,
     RATES,
-    Sample,
     Signal,
     config_for,
     constant_acceleration_flight,
+    pressure_temperature_samples,
     samples,
     straight_flight,
 )
 
-from pitchstab_ros import physics
 from pitchstab_ros.monitor import Level, Monitor, config_from_parameters
 
 LIGHT = LIGHT_DAMPED
@@ -82,12 +81,7 @@ def scenarios():
     )
     cfg = config_from_parameters({**LIGHT, "atmosphere.source": "pressure_temperature"})
     ss = [s for s in samples(fl) if s.signal is not Signal.DENSITY]
-    Tk, p, _rho = physics.standard_atmosphere(fl.y)
-    for i in range(0, fl.t.size, 10):
-        ss += [
-            Sample(float(fl.t[i]), Signal.PRESSURE, float(p[i])),
-            Sample(float(fl.t[i]), Signal.TEMPERATURE, float(Tk[i] - 273.15)),
-        ]
+    ss += pressure_temperature_samples(fl)
     ss.sort(key=lambda s: s.t)
     yield "general, pressure + temperature", cfg, ss
 

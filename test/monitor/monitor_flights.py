@@ -28,6 +28,7 @@ __all__ = [
     "constant_acceleration_flight",
     "integrate_alpha",
     "peaks",
+    "pressure_temperature_samples",
     "samples",
     "straight_flight",
     "vehicle_params",
@@ -151,3 +152,16 @@ LIGHT_DAMPED = {
     "vehicle.Cm_alphadot": -0.2,
     "vehicle.Cm_q": -0.5,
 }
+
+
+def pressure_temperature_samples(flight: Flight, every: int = 10) -> list[Sample]:
+    """Static pressure (Pa) and temperature (deg C) of the standard atmosphere along the flight,
+    at every ``every``-th point of its truth grid (for atmosphere.source pressure_temperature)."""
+    Tk, p, _rho = physics.standard_atmosphere(flight.y)
+    out: list[Sample] = []
+    for i in range(0, flight.t.size, every):
+        out += [
+            Sample(float(flight.t[i]), Signal.PRESSURE, float(p[i])),
+            Sample(float(flight.t[i]), Signal.TEMPERATURE, float(Tk[i] - 273.15)),
+        ]
+    return out

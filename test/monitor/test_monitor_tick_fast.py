@@ -18,11 +18,11 @@ from monitor_flights import (
     Signal,
     config_for,
     constant_acceleration_flight,
+    pressure_temperature_samples,
     samples,
     straight_flight,
 )
 
-from pitchstab_ros import physics
 from pitchstab_ros.monitor import Monitor, config_from_parameters, forecast
 from pitchstab_ros.monitor import filter as fit_module
 from pitchstab_ros.monitor import monitor as monitor_module
@@ -64,12 +64,7 @@ def _flights():
     yield "standard", std, [s for s in samples(fl) if s.signal is not Signal.DENSITY]
     pt = config_from_parameters({**LIGHT_DAMPED, "atmosphere.source": "pressure_temperature"})
     ss = [s for s in samples(fl) if s.signal is not Signal.DENSITY]
-    Tk, p, _rho = physics.standard_atmosphere(fl.y)
-    for i in range(0, fl.t.size, 10):
-        ss += [
-            Sample(float(fl.t[i]), Signal.PRESSURE, float(p[i])),
-            Sample(float(fl.t[i]), Signal.TEMPERATURE, float(Tk[i] - 273.15)),
-        ]
+    ss += pressure_temperature_samples(fl)
     ss.sort(key=lambda s: s.t)
     yield "pressure temperature", pt, ss
     al = config_from_parameters({**LIGHT_DAMPED, "inputs.alpha.enabled": True})
