@@ -45,12 +45,36 @@ _U_MIN = 0.05  # constant-acceleration forecast: V never below 5 % of now
 _V_MIN_FRACTION = 0.1  # general forecast: V never below 10 % of now
 LN_ENV_MAX = 690.0  # the envelope ratio is capped at e^690 (~1e300): finite
 
+try:  # np.interp's compiled core, without its argument conversions (float64 1-D given here)
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # pragma: no cover - numpy < 2
+    _interp = np.interp
+_mul = np.multiply
+_QUARTER = np.array(0.25)  # a 0-d array: no conversion of the constant at each call
+
 
 class ForecastGrid:
     """The forecast's time grid: ``tau`` (s from now, read-only), ``unit`` (0..1), and the
     point ``i_lead`` at the scoring lead ``lead`` = min(horizon, 1 s)."""
 
-    __slots__ = ("_coef", "horizon_s", "i_lead", "lead", "powers", "tau", "unit")
+    __slots__ = (
+        "_coef",
+        "b_e",
+        "b_f",
+        "b_f_hi",
+        "b_f_lo",
+        "b_q",
+        "b_t",
+        "b_t_hi",
+        "coef_flat",
+        "dt",
+        "horizon_s",
+        "i_lead",
+        "lead",
+        "powers",
+        "tau",
+        "unit",
+    )
 
     def __init__(self, horizon_s: float, points: int) -> None:
         tau = np.linspace(0.0, horizon_s, points)
@@ -64,6 +88,12 @@ class ForecastGrid:
         # (1, τ, τ²) rows: a quadratic in τ of each row of a 5x3 matrix in one np.dot
         self.powers = np.vstack((np.ones(points), tau, tau * tau))
         self._coef = np.zeros((5, 3))
+        self.coef_flat = self._coef.reshape(-1)  # a view
+        self.dt = float(tau[1] - tau[0]) if points > 1 else 0.0  # the grid's step, s
+        # Work buffers of envelope_coasting (never returned), with their views made once.
+        self.b_e, self.b_f, self.b_q = np.empty(points), np.empty(points), np.empty(points)
+        self.b_t = np.zeros(points)
+        self.b_f_hi, self.b_f_lo, self.b_t_hi = self.b_f[1:], self.b_f[:-1], self.b_t[1:]
 
 
 def coasting_critical(
@@ -117,41 +147,82 @@ def envelope_coasting(
     rho0: float,
     k: tuple[float, float, float],
 ) -> np.ndarray:
-    """ln of the relative envelope along the coasting path (Eq 10 WKB), k = (k1, k2, k3)."""
+    """ln of the relative envelope along the coasting path (Eq 10 WKB), k = (k1, k2, k3).
+
+    The intermediate arrays are the grid's buffers (only the result is a new array); the
+    validity of the WKB form is tested on the path's end points where that decides it (x is
+    monotonic along the path, Q/x linear in x), on every point otherwise: the same result, bit
+    for bit, as physics.kernels.coasting_log_envelope on the interpolated path.
+    """
     k1, k2, k3 = k
-    tau = grid.tau
     sin_g = math.sin(gamma0)
     dY_total = beta * st.V * sin_g * grid.horizon_s  # Eq 9, dY/dt = βV sin γ0
     if not (abs(dY_total) > 1e-12):
-        return np.zeros(tau.shape)
+        return np.zeros(grid.tau.shape)
     # Y grid over the horizon (|ΔY| <= β|ẏ|H: V only falls when coasting), e = e^{−ΔY}.
-    e = np.exp(grid.unit * -dY_total)
+    # (ufuncs called with their out array: a third cheaper than the in-place operators)
+    e = _mul(grid.unit, -dY_total, grid.b_e)
+    np.exp(e, e)
     # Gravity-free coasting (§3): d ln V/dY = −μ C_D/(βL sin γ0), μ = μ_now e^{−ΔY}, so
     # ln V = ln V_now + κ(e − 1), κ = C_D μ_now/(βL sin γ0); dt/dY = 1/(βV sin γ0) > 0.
     kappa = vk.CD * st.rho * vk.mu_per_rho / (beta * vk.L * sin_g)
-    dtdY = np.multiply(e, -kappa)
-    np.exp(dtdY, out=dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
-    t_of = np.empty(e.shape)
-    t_of[0] = 0.0
-    np.add(dtdY[1:], dtdY[:-1], out=t_of[1:])
+    dtdY = _mul(e, -kappa, grid.b_f)
+    np.exp(dtdY, dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
+    t_of = grid.b_t
+    np.add(grid.b_f_hi, grid.b_f_lo, grid.b_t_hi)  # t_of[0] = 0 (set once)
     np.add.accumulate(t_of, out=t_of)  # the cumulative trapezoid (np.cumsum costs 3x more)
-    t_of *= (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1))
-    x = np.interp(tau, t_of, e)
+    _mul(t_of, (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1)), t_of)
+    x = _interp(grid.tau, t_of, e)  # a new array: the result is computed in it
     x_now = st.rho / rho0
-    x *= x_now  # e^{−Y} along the path in time
+    _mul(x, x_now, x)  # e^{−Y} along the path in time
+    # x is monotonic along the path when t(Y) is finite (non-decreasing): its end points
+    # bound it (with a margin for the interpolation's round-off)
+    monotonic = math.isfinite(t_of.item(-1))
     if dY_total < 0.0:
-        np.minimum(x, max(1.0, x_now), out=x)  # the path ends at y = 0 (ground): held there
+        cap = max(1.0, x_now)
+        if not (monotonic and x.item(-1) < cap * (1.0 - 1e-9)):  # else nothing to hold
+            np.minimum(x, cap, out=x)  # the path ends at y = 0 (ground): held there
     s = k1 + k2
     x_min = _Z_MIN * _Z_MIN / (4.0 * s) if s > 0.0 else _INF  # z >= _Z_MIN
-    lnE, Q = K.coasting_log_envelope(x, k1, k2, k3)
-    if float(Q.min()) > 0.0 and float(x.min()) >= x_min:
-        lnE -= lnE[0]
-        return lnE
+    a = k3 - k1 * k1
+    Q = _mul(x, a, grid.b_q)
+    np.add(Q, s, Q)
+    _mul(Q, x, Q)  # §3 normal form, §7: Q = ((k3 − k1²) x + (k1 + k2)) x
+    if not (monotonic and _wkb_valid_on_path(x, a, s, x_min)) and not (
+        float(Q.min()) > 0.0 and float(x.min()) >= x_min
+    ):
+        return _held_where_invalid(x, Q, k1, x_min)
+    lnE = np.log(Q, Q)
+    _mul(lnE, _QUARTER, lnE)
+    _mul(x, k1, x)
+    np.subtract(x, lnE, x)  # §7: ln E = k1 x − ¼ ln Q
+    np.subtract(x, x.item(0), x)
+    return x
+
+
+def _wkb_valid_on_path(x: np.ndarray, a: float, s: float, x_min: float) -> bool:
+    """Whether Q = x (s + a x) > 0 and x >= x_min at every point of the monotonic path ``x``
+    (> 0), decided on its end points with a margin far above round-off; False when unsure."""
+    x0, x1 = x.item(0), x.item(-1)
+    lo, hi = (x0, x1) if x0 <= x1 else (x1, x0)
+    tol = 1e-9
+    return (
+        lo > 0.0
+        and lo >= x_min * (1.0 + tol)
+        and s + a * lo > tol * (abs(s) + abs(a) * lo)
+        and s + a * hi > tol * (abs(s) + abs(a) * hi)
+    )
+
+
+def _held_where_invalid(x: np.ndarray, Q: np.ndarray, k1: float, x_min: float) -> np.ndarray:
+    """ln of the relative envelope where WKB fails somewhere on the path: held at the last valid
+    value (near/above the ascent critical altitude); 0 before the first valid point (entering
+    from above) and everywhere when no point is valid."""
     valid = (Q > 0.0) & (x >= x_min)
     if not valid.any():
-        return np.zeros(tau.shape)
-    # Hold the last valid value where WKB fails (near/above the ascent critical altitude);
-    # before the first valid point (entering from above) hold 1.
+        return np.zeros(x.shape)
+    lnE = np.full(x.shape, np.nan)
+    lnE[valid] = k1 * x[valid] - 0.25 * np.log(Q[valid])  # §7
     idx = np.where(valid, np.arange(valid.size), -1)
     np.maximum.accumulate(idx, out=idx)
     ref = lnE[int(np.argmax(valid))]
@@ -200,12 +271,13 @@ def envelope_general(
             out[:n] = 0.0
             return out, t_unstable
     # Liouville Ω² = c − b²/4 − ḃ/2 (§7), ḃ by differences on the uniform grid.
-    dt = float(tau[1] - tau[0])
+    dt = grid.dt
     b_dot = np.empty(n)
-    np.subtract(b_t[2:], b_t[:-2], out=b_dot[1:-1])
-    b_dot[1:-1] *= 0.5 / dt
-    b_dot[0] = (b_t[1] - b_t[0]) / dt
-    b_dot[-1] = (b_t[-1] - b_t[-2]) / dt
+    inner = b_dot[1:-1]
+    np.subtract(b_t[2:], b_t[:-2], inner)
+    _mul(inner, 0.5 / dt, inner)
+    b_dot[0] = (b_t.item(1) - b_t.item(0)) / dt
+    b_dot[-1] = (b_t.item(-1) - b_t.item(-2)) / dt
     om2 = K.liouville_omega2(b_t, c_t, b_dot)
     if not float(om2.min()) > 0.0:
         om2 = c_t  # overdamped somewhere: the simple form
@@ -239,29 +311,32 @@ def _bc_unclamped(
     if T > 0.0 and Td != 0.0 and T + Td * H < 0.0:
         return None
     A1, A2, A3, A4, m = vk.A1, vk.A2, vk.A3, vk.A4, vk.m
-    C = grid._coef
-    C[0, 0], C[0, 1] = V, Vd  # V(τ)
-    C[1, 0] = rho * (A1 * V * V + A4 * (Vd + l1 * V) - A3 * T)  # Eq 6, P
-    C[1, 1] = rho * (2.0 * A1 * V * Vd + A4 * l1 * Vd - A3 * Tl)
-    C[1, 2] = rho * A1 * Vd * Vd
     q = A2 * rho * rho  # Eq 6, Q = A2 ρ0² V²
-    C[2, 0], C[2, 1], C[2, 2] = q * V * V, 2.0 * q * V * Vd, q * Vd * Vd
-    C[3, 0], C[3, 1] = vk.B1 * rho * V, vk.B1 * rho * Vd  # Eq 5, B1 ρ0 V
-    C[4, 0], C[4, 1] = T / m, Tl / m  # T(τ)/m
-    rows = np.dot(C, grid.powers)
-    V_t, P, Q, b_t, T_m = rows
-    E = np.multiply(grid.tau, l1)
-    np.exp(E, out=E)
-    b_t *= E
-    P *= E
-    E *= E
-    Q *= E
-    c_t = np.subtract(P, Q, out=P)
-    T_m /= V_t
-    b_t += T_m  # Eq 5, + T/(mV)
-    np.multiply(V_t, V_t, out=Q)
-    np.divide((Td * V - T * Vd) / m, Q, out=Q)
-    c_t += Q  # Eq 6, + (Ṫ V − T V̇)/(m V²)
+    B1 = vk.B1
+    # the rows of the 5x3 coefficient matrix, written through its flat view in one assignment
+    grid.coef_flat[:] = (
+        V, Vd, 0.0,  # V(τ)
+        rho * (A1 * V * V + A4 * (Vd + l1 * V) - A3 * T),  # Eq 6, P
+        rho * (2.0 * A1 * V * Vd + A4 * l1 * Vd - A3 * Tl),
+        rho * A1 * Vd * Vd,
+        q * V * V, 2.0 * q * V * Vd, q * Vd * Vd,  # Eq 6, Q
+        B1 * rho * V, B1 * rho * Vd, 0.0,  # Eq 5, B1 ρ0 V
+        T / m, Tl / m, 0.0,  # T(τ)/m
+    )  # fmt: skip
+    rows = np.dot(grid._coef, grid.powers)
+    V_t, P, Q, b_t, T_m = rows[0], rows[1], rows[2], rows[3], rows[4]  # (no iteration)
+    E = _mul(grid.tau, l1)
+    np.exp(E, E)
+    _mul(b_t, E, b_t)
+    _mul(P, E, P)
+    _mul(E, E, E)
+    _mul(Q, E, Q)
+    c_t = np.subtract(P, Q, P)
+    np.divide(T_m, V_t, T_m)
+    np.add(b_t, T_m, b_t)  # Eq 5, + T/(mV)
+    _mul(V_t, V_t, Q)
+    np.divide((Td * V - T * Vd) / m, Q, Q)
+    np.add(c_t, Q, c_t)  # Eq 6, + (Ṫ V − T V̇)/(m V²)
     return b_t, c_t
 
 

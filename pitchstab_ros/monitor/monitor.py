@@ -74,14 +74,13 @@ _ASSESSMENT_DEFAULTS: dict[str, object] = {
 }
 
 
-def _assessment(**values: object) -> Assessment:
+def _assessment(values: dict[str, object]) -> Assessment:
     """Build an :class:`Assessment` without the frozen dataclass's per-field ``__setattr__``
-    (6 µs of a 100 µs tick): defaults, then ``values``; every field without a default
-    (t, level, reason, message) and the envelope arrays must be given."""
+    (6 µs of a 100 µs tick): ``values`` (a new dict: every field without a default (t, level,
+    reason, message) and the envelope arrays must be in it, after the defaults) becomes its
+    ``__dict__``."""
     a = object.__new__(Assessment)
-    d = a.__dict__
-    d.update(_ASSESSMENT_DEFAULTS)
-    d.update(values)
+    object.__setattr__(a, "__dict__", values)
     return a
 
 
@@ -492,9 +491,10 @@ class Monitor:
         env_rel = None
         ratio = _NAN
         if lnenv is not None:
-            np.minimum(lnenv, LN_ENV_MAX, out=lnenv)  # NaN stays NaN
+            if np.fmax.reduce(lnenv) > LN_ENV_MAX:  # (NaN ignored; half the cost of the cap)
+                np.minimum(lnenv, LN_ENV_MAX, out=lnenv)  # NaN stays NaN
             env_rel = np.exp(lnenv, out=lnenv)  # lnenv is this tick's own array
-            ratio = float(env_rel[-1])
+            ratio = env_rel.item(-1)
         amp = _NAN
         if cfg.alpha_enabled:
             amp = alpha_amplitude(self._channels["alpha"], tk, wn if c > 0.0 else 0.0, self._stale)
@@ -502,7 +502,7 @@ class Monitor:
         envelope = env_time = _EMPTY
         if env_rel is not None:
             envelope = env_rel * amp if amp > 0.0 else env_rel
-            envelope.flags.writeable = False
+            envelope.setflags(write=False)  # (cheaper than through .flags)
             env_time = self._grid.tau
         growing = self._growth.update(tk, c > 0.0 and sonin < 0.0, cfg.debounce_s)
         level, reason, message, held = self._hold.update(
@@ -521,47 +521,50 @@ class Monitor:
                 (level, reason, message, held),
             )  # fmt: skip
         return _assessment(
-            **extra,
-            t=tk,
-            level=level,
-            reason=reason,
-            message=message,
-            regime=regime,
-            b=b,
-            c=c,
-            c_dot=c_dot,
-            damping_ratio=zeta,
-            natural_frequency=wn,
-            sonin_indicator=sonin,
-            envelope_rate=r,
-            effective_damping_ratio=zeta_eff,
-            mu=K.mu(vk, st.rho),
-            k1=k1,
-            k2=k2,
-            k3=k3,
-            critical_altitude_m=y_ex,
-            critical_altitude_paper_m=y_paper,
-            critical_altitude_allen_m=y_allen,
-            time_to_critical_s=t_crit,
-            envelope_ratio_at_horizon=ratio,
-            envelope_time=env_time,
-            envelope=envelope,
-            V=st.V,
-            V_dot=st.V_d,
-            altitude=st.y,
-            climb_rate=st.y_d,
-            rho=st.rho,
-            rho_dot=st.rho * st.l1,
-            T=st.T,
-            T_dot=st.T_d,
-            gamma0=gamma0,
-            rho0=rho0 if math.isfinite(rho0) else _NAN,
-            beta=beta,
-            alpha_amplitude=amp,
-            forecast_score=self._score.score,
-            forecast_scored=self._score.scored,
-            level_held=held,
-            critical_altitude_low_m=band[0],
-            critical_altitude_high_m=band[1],
-            time_to_critical_low_s=band[2],
+            {
+                **_ASSESSMENT_DEFAULTS,
+                **extra,
+                "t": tk,
+                "level": level,
+                "reason": reason,
+                "message": message,
+                "regime": regime,
+                "b": b,
+                "c": c,
+                "c_dot": c_dot,
+                "damping_ratio": zeta,
+                "natural_frequency": wn,
+                "sonin_indicator": sonin,
+                "envelope_rate": r,
+                "effective_damping_ratio": zeta_eff,
+                "mu": K.mu(vk, st.rho),
+                "k1": k1,
+                "k2": k2,
+                "k3": k3,
+                "critical_altitude_m": y_ex,
+                "critical_altitude_paper_m": y_paper,
+                "critical_altitude_allen_m": y_allen,
+                "time_to_critical_s": t_crit,
+                "envelope_ratio_at_horizon": ratio,
+                "envelope_time": env_time,
+                "envelope": envelope,
+                "V": st.V,
+                "V_dot": st.V_d,
+                "altitude": st.y,
+                "climb_rate": st.y_d,
+                "rho": st.rho,
+                "rho_dot": st.rho * st.l1,
+                "T": st.T,
+                "T_dot": st.T_d,
+                "gamma0": gamma0,
+                "rho0": rho0 if math.isfinite(rho0) else _NAN,
+                "beta": beta,
+                "alpha_amplitude": amp,
+                "forecast_score": self._score.score,
+                "forecast_scored": self._score.scored,
+                "level_held": held,
+                "critical_altitude_low_m": band[0],
+                "critical_altitude_high_m": band[1],
+                "time_to_critical_low_s": band[2],
+            }
         )
