@@ -153,6 +153,14 @@
         # message type of the temperature input (fixed at start-up); one of
         # sensor_msgs/msg/Temperature, std_msgs/msg/Float64
         type: "sensor_msgs/msg/Temperature"
+      pitch_rate:
+        # use the measured pitch rate q (rad/s, positive nose up) in the in-flight identification
+        # (its moment equation, Eq 3); ticks wait for it, but a silent pitch_rate never makes the
+        # level STALE
+        enabled: false
+        # message type of the pitch_rate input (fixed at start-up); one of std_msgs/msg/Float64,
+        # sensor_msgs/msg/Imu
+        type: "std_msgs/msg/Float64"
     regime:
       # coasting when thrust/drag is below this (left above it times regime.hysteresis)
       coasting_thrust_ratio: 0.05

@@ -31,15 +31,20 @@ _HEAD = struct.Struct("<H2xiII")  # encapsulation kind, options, stamp sec, nano
 _D1 = struct.Struct("<d")
 _D3 = struct.Struct("<3d")
 
+_IMU = struct.Struct("<104x3d")  # orientation, orientation_covariance (13 doubles); angular_velocity
+
 # type -> (the doubles read, the index of the value among them or -1 for the norm of three, the
-# message's size after them: how many more bytes of fixed fields follow)
-_LAYOUT: dict[str, tuple[struct.Struct, int, int]] = {
-    "geometry_msgs/msg/TwistStamped": (_D3, -1, 24),  # twist.linear; then twist.angular
-    "geometry_msgs/msg/Vector3Stamped": (_D3, -1, 0),  # vector
-    "geometry_msgs/msg/PointStamped": (_D3, 2, 0),  # point.z
-    "geometry_msgs/msg/WrenchStamped": (_D3, 0, 24),  # wrench.force.x; then wrench.torque
-    "sensor_msgs/msg/FluidPressure": (_D1, 0, 8),  # fluid_pressure; then variance
-    "sensor_msgs/msg/Temperature": (_D1, 0, 8),  # temperature; then variance
+# message's size after them: how many more bytes of fixed fields follow, the value's sign)
+_LAYOUT: dict[str, tuple[struct.Struct, int, int, float]] = {
+    "geometry_msgs/msg/TwistStamped": (_D3, -1, 24, 1.0),  # twist.linear; then twist.angular
+    "geometry_msgs/msg/Vector3Stamped": (_D3, -1, 0, 1.0),  # vector
+    "geometry_msgs/msg/PointStamped": (_D3, 2, 0, 1.0),  # point.z
+    "geometry_msgs/msg/WrenchStamped": (_D3, 0, 24, 1.0),  # wrench.force.x; then wrench.torque
+    "sensor_msgs/msg/FluidPressure": (_D1, 0, 8, 1.0),  # fluid_pressure; then variance
+    "sensor_msgs/msg/Temperature": (_D1, 0, 8, 1.0),  # temperature; then variance
+    # q = -angular_velocity.y (REP 103 body frame); then its covariance, linear_acceleration and
+    # its covariance (9 + 3 + 9 doubles)
+    "sensor_msgs/msg/Imu": (_IMU, 1, 168, -1.0),
 }
 
 
@@ -65,7 +70,7 @@ def cdr_sample(input_name: str, msgtype: str, data: bytes | memoryview) -> Sampl
     if kind != CDR_LE or flen == 0 or end > n or data[end - 1] != 0:
         return None
     pos = 4 + ((end - 4 + 7) & ~7)  # the doubles: aligned to 8 after the encapsulation header
-    doubles, which, rest = layout
+    doubles, which, rest, sign = layout
     size = pos + doubles.size + rest
     if not size <= n <= size + 3:  # at most the padding to 4 after the last field
         return None
@@ -76,7 +81,7 @@ def cdr_sample(input_name: str, msgtype: str, data: bytes | memoryview) -> Sampl
     check_input_type(input_name, msgtype)
     t = float(sec) + float(nanosec) * 1e-9  # stamp_to_seconds
     v = doubles.unpack_from(data, pos)
-    value = math.hypot(*v) if which < 0 else v[which]  # _norm3, or the field
+    value = math.hypot(*v) if which < 0 else (-v[which] if sign < 0.0 else v[which])  # _norm3
     return Sample(t, INPUT_SIGNAL[input_name], value)
 
 

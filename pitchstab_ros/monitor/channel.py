@@ -52,6 +52,7 @@ BOUNDS: dict[str, tuple[float, float, bool]] = {
     "temperature": (-200.0, 2000.0, False),  # deg C, static
     "thrust": (-1.0e8, 1.0e8, False),  # N; small negative values are sensor noise about 0
     "alpha": (-math.pi, math.pi, False),  # rad
+    "pitch_rate": (-100.0, 100.0, False),  # rad/s; gyros saturate near 35 rad/s (2000 deg/s)
 }
 
 REJECT_REASONS: tuple[str, ...] = (

@@ -40,6 +40,7 @@ class _ConfigMethods:
     atmosphere_source: str
     thrust_required: bool
     alpha_enabled: bool
+    pitch_rate_enabled: bool
     input_types: tuple[tuple[str, str], ...]
 
     @classmethod
@@ -75,11 +76,13 @@ class _ConfigMethods:
 
     @property
     def used_inputs(self) -> tuple[str, ...]:
-        """Inputs the monitor reads: the required ones, and alpha when enabled. Ticks wait for
+        """Inputs the monitor reads: the required ones, and alpha, pitch_rate when enabled. Ticks wait for
         all of these (so the result does not depend on how topics interleave)."""
         used = set(self.required_inputs)
         if self.alpha_enabled:
             used.add("alpha")
+        if self.pitch_rate_enabled:
+            used.add("pitch_rate")
         return tuple(n for n in INPUT_NAMES if n in used)
 
 

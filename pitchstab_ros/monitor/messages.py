@@ -14,6 +14,8 @@ Inputs, default type first (then the others accepted), and the value read:
 - temperature: sensor_msgs/msg/Temperature (``temperature``); std_msgs/msg/Float64, static deg C.
 - thrust: std_msgs/msg/Float64; geometry_msgs/msg/WrenchStamped (wrench.force.x), N.
 - alpha: std_msgs/msg/Float64, rad.
+- pitch_rate: std_msgs/msg/Float64 (q, positive nose up); sensor_msgs/msg/Imu (q =
+  -angular_velocity.y: the IMU body frame of REP 103 is x forward, y left, z up), rad/s.
 
 Stamped types are timed by ``header.stamp``; ``std_msgs/msg/Float64`` by the receive time (the
 node clock on arrival, sim time honoured; the log time in a replay).
@@ -44,6 +46,7 @@ INPUT_NAMES: tuple[str, ...] = (
     "temperature",
     "thrust",
     "alpha",
+    "pitch_rate",
 )
 
 _F64 = "std_msgs/msg/Float64"
@@ -65,6 +68,7 @@ INPUT_TYPES: dict[str, tuple[str, ...]] = {
     "temperature": ("sensor_msgs/msg/Temperature", _F64),
     "thrust": (_F64, "geometry_msgs/msg/WrenchStamped"),
     "alpha": (_F64,),
+    "pitch_rate": (_F64, "sensor_msgs/msg/Imu"),
 }
 
 INPUT_SIGNAL: dict[str, Signal] = {name: Signal(name) for name in INPUT_NAMES}
@@ -118,6 +122,8 @@ _STAMPED_VALUE = {
     "geometry_msgs/msg/WrenchStamped": lambda m: float(m.wrench.force.x),
     "sensor_msgs/msg/FluidPressure": lambda m: float(m.fluid_pressure),
     "sensor_msgs/msg/Temperature": lambda m: float(m.temperature),
+    # pitch rate, positive nose up, from a REP 103 body frame (x forward, y left, z up)
+    "sensor_msgs/msg/Imu": lambda m: -float(m.angular_velocity.y),
 }
 
 

@@ -445,8 +445,9 @@ _INPUTS_GENERAL = (
     ),
 )
 
-_INPUT_TYPE_PARAMS = tuple(
-    _p(
+
+def _input_type_param(name: str) -> ParameterSpec:
+    return _p(
         f"inputs.{name}.type",
         INPUT_TYPES[name][0],
         f"message type of the {name} input (fixed at start-up)",
@@ -454,8 +455,10 @@ _INPUT_TYPE_PARAMS = tuple(
         read_only=True,
         attr=None,
     )
-    for name in INPUT_NAMES
-)
+
+
+# Inputs added after round 2 have their parameters at the end of the table (_PITCH_RATE).
+_INPUT_TYPE_PARAMS = tuple(_input_type_param(name) for name in INPUT_NAMES if name != "pitch_rate")
 
 _REGIME = (
     _p(
@@ -550,8 +553,21 @@ _IDENTIFICATION = (
     ),
 )
 
+# The measured pitch rate (optional input, like alpha; used by the identification).
+_PITCH_RATE = (
+    _p(
+        "inputs.pitch_rate.enabled",
+        False,
+        "use the measured pitch rate q (rad/s, positive nose up) in the in-flight identification "
+        "(its moment equation, Eq 3); ticks wait for it, but a silent pitch_rate never makes the "
+        "level STALE",
+        attr="pitch_rate_enabled",
+    ),
+    _input_type_param("pitch_rate"),
+)
+
 PARAMETERS: tuple[ParameterSpec, ...] = (
     _VEHICLE + _TOLERANCE + _FLIGHT + _ATMOSPHERE + _FORECAST + _WARNINGS + _INPUTS_GENERAL
-    + _INPUT_TYPE_PARAMS + _REGIME + _IDENTIFICATION
+    + _INPUT_TYPE_PARAMS + _REGIME + _IDENTIFICATION + _PITCH_RATE
 )  # fmt: skip
 PARAMETERS_BY_NAME: dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}

@@ -24,6 +24,7 @@ class Signal(str, Enum):  # noqa: UP042 - str(), repr() as shells and reports pr
     TEMPERATURE = "temperature"  # static air temperature, deg C
     THRUST = "thrust"  # thrust T along the zero-lift axis, N
     ALPHA = "alpha"  # measured angle of attack, rad (optional)
+    PITCH_RATE = "pitch_rate"  # measured pitch rate q, rad/s, positive nose up (optional)
 
 
 class Level(IntEnum):

@@ -199,6 +199,7 @@ _TOPIC_CONTENT = {
     "thrust": "thrust T, N",
     "alpha": "measured angle of attack, rad (only if the scenario has an alpha sensor)",
     "truth_alpha": "true angle of attack, rad (for scoring, never a monitor input)",
+    "pitch_rate": "measured pitch rate q, rad/s (only if the scenario has a pitch_rate sensor)",
 }
 _README_BAGS_HEAD = [
     "",

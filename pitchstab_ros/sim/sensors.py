@@ -35,6 +35,7 @@ SIGNALS: dict[str, tuple[str, str]] = {
     "thrust": ("T", "N"),
     "truth_alpha": ("alpha", "rad"),  # the true angle of attack (published on truth/alpha)
     "alpha": ("alpha", "rad"),  # a measured angle of attack (optional monitor input)
+    "pitch_rate": ("q", "rad/s"),  # a measured pitch rate, a gyro (optional monitor input)
 }
 
 _MONITOR_SIGNAL = {
@@ -43,6 +44,7 @@ _MONITOR_SIGNAL = {
     "density": Signal.DENSITY,
     "thrust": Signal.THRUST,
     "alpha": Signal.ALPHA,
+    "pitch_rate": Signal.PITCH_RATE,
 }
 
 
@@ -118,9 +120,11 @@ def sample_sensors(
 
 
 def monitor_samples(streams: Mapping[str, SampleStream]) -> Iterator[Sample]:
-    """The monitor's input samples (velocity, altitude, density, thrust, alpha) in time order.
+    """The monitor's input samples (velocity, altitude, density, thrust, alpha, pitch_rate) in
+    time order.
 
-    Truth streams are left out. Ties keep the order velocity, altitude, density, thrust, alpha.
+    Truth streams are left out. Ties keep the order velocity, altitude, density, thrust, alpha,
+    pitch_rate.
     """
     names = [n for n in _MONITOR_SIGNAL if n in streams]
     if not names:

@@ -63,10 +63,11 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec("thrust", "thrust", FLOAT64, "sensor"),
         TopicSpec("alpha", "alpha", FLOAT64, "sensor"),
         TopicSpec("truth_alpha", "truth/alpha", FLOAT64, "reliable"),
+        TopicSpec("pitch_rate", "pitch_rate", FLOAT64, "sensor"),
     )
 }
 # Publication order within a step (after the clock).
-SAMPLE_ORDER = ("velocity", "altitude", "density", "thrust", "alpha", "truth_alpha")
+SAMPLE_ORDER = ("velocity", "altitude", "density", "thrust", "alpha", "truth_alpha", "pitch_rate")
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import FluidPressure, NavSatFix, Temperature
+from sensor_msgs.msg import FluidPressure, Imu, NavSatFix, Temperature
 from std_msgs.msg import Float64
 
 from pitchstab_ros.bag.types import jazzy_typestore
@@ -31,6 +31,15 @@ CASES = [
     ("thrust", "geometry_msgs/msg/WrenchStamped", WrenchStamped, ("wrench.force", "wrench.torque")),
     ("pressure", "sensor_msgs/msg/FluidPressure", FluidPressure, ("fluid_pressure", "variance")),
     ("temperature", "sensor_msgs/msg/Temperature", Temperature, ("temperature", "variance")),
+    (
+        "pitch_rate",
+        "sensor_msgs/msg/Imu",
+        Imu,
+        (
+            *("orientation", "orientation_covariance", "angular_velocity"),
+            *("angular_velocity_covariance", "linear_acceleration", "linear_acceleration_covariance"),
+        ),
+    ),
 ]
 FRAMES = ("", "a", "ab", "abc", "base_link", "ünïcode", "x" * 13, "日本")
 
@@ -51,8 +60,10 @@ def _fill(msg: object, fields: tuple[str, ...], rng: np.random.Generator) -> Non
         target = getattr(obj, leaf)
         if isinstance(target, float):
             setattr(obj, leaf, _value(rng))
-        else:  # a Vector3 or Point
-            for c in "xyz":
+        elif isinstance(target, np.ndarray):  # a covariance
+            setattr(obj, leaf, np.array([_value(rng) for _ in range(target.size)]))
+        else:  # a Vector3, Point or Quaternion
+            for c in "xyzw" if hasattr(target, "w") else "xyz":
                 setattr(target, c, _value(rng))
 
 
@@ -127,3 +138,19 @@ def test_float64_value_equals_the_decoded_message():
     assert float64_value(big) is None  # big-endian: decoded instead
     assert float64_value(serialize_message(Float64(data=2.5)) + b"\0") is None
     assert float64_value(b"\x00\x01\x00\x00") is None
+
+
+def test_imu_pitch_rate_is_minus_angular_velocity_y():
+    """REP 103 body frame (x forward, y left, z up): a nose-up rotation is about -y."""
+    msg = Imu()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 500_000_000
+    msg.header.frame_id = "imu_link"
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = 0.5, 0.25, -2.0
+    data = serialize_message(msg)
+    got = cdr_sample("pitch_rate", "sensor_msgs/msg/Imu", data)
+    assert (got.t, got.value) == (12.5, -0.25)
+    assert sample_from_message("pitch_rate", "sensor_msgs/msg/Imu", msg, 0.0).value == -0.25
+    for cut in (len(data) - 8, len(data) - 1):
+        assert cdr_sample("pitch_rate", "sensor_msgs/msg/Imu", data[:cut]) is None
+    with pytest.raises(InputError):
+        cdr_sample("alpha", "sensor_msgs/msg/Imu", data)

@@ -264,7 +264,7 @@ def test_vehicle_file_with_a_bad_value_names_the_key(tmp_path):
 def _ros_messages():
     from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped, WrenchStamped
     from nav_msgs.msg import Odometry
-    from sensor_msgs.msg import FluidPressure, NavSatFix, Temperature
+    from sensor_msgs.msg import FluidPressure, Imu, NavSatFix, Temperature
     from std_msgs.msg import Float64
 
     return {
@@ -277,6 +277,7 @@ def _ros_messages():
         "sensor_msgs/msg/FluidPressure": FluidPressure,
         "sensor_msgs/msg/NavSatFix": NavSatFix,
         "sensor_msgs/msg/Temperature": Temperature,
+        "sensor_msgs/msg/Imu": Imu,
     }
 
 
@@ -304,6 +305,8 @@ def _fill(msgtype: str, m, sec=12, nsec=500_000_000):
         m.altitude = 321.0
     elif msgtype == "sensor_msgs/msg/Temperature":
         m.temperature = -12.5
+    elif msgtype == "sensor_msgs/msg/Imu":  # REP 103 body frame: nose up is about -y
+        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = 1.0, 0.75, -2.0
     return m
 
 
@@ -324,6 +327,8 @@ EXPECTED = {
     ("thrust", "std_msgs/msg/Float64"): (99.0, 4.5),
     ("thrust", "geometry_msgs/msg/WrenchStamped"): (12.5, 900.0),
     ("alpha", "std_msgs/msg/Float64"): (99.0, 4.5),
+    ("pitch_rate", "std_msgs/msg/Float64"): (99.0, 4.5),
+    ("pitch_rate", "sensor_msgs/msg/Imu"): (12.5, -0.75),
 }
 
 
