@@ -31,7 +31,8 @@ _HEAD = struct.Struct("<H2xiII")  # encapsulation kind, options, stamp sec, nano
 _D1 = struct.Struct("<d")
 _D3 = struct.Struct("<3d")
 
-_IMU = struct.Struct("<104x3d")  # orientation, orientation_covariance (13 doubles); angular_velocity
+# sensor_msgs/Imu: orientation and its covariance (13 doubles), then angular_velocity
+_IMU = struct.Struct("<104x3d")
 
 # type -> (the doubles read, the index of the value among them or -1 for the norm of three, the
 # message's size after them: how many more bytes of fixed fields follow, the value's sign)

@@ -76,8 +76,8 @@ class _ConfigMethods:
 
     @property
     def used_inputs(self) -> tuple[str, ...]:
-        """Inputs the monitor reads: the required ones, and alpha, pitch_rate when enabled. Ticks wait for
-        all of these (so the result does not depend on how topics interleave)."""
+        """Inputs the monitor reads: the required ones, and alpha, pitch_rate when enabled.
+        Ticks wait for all of these (so the result does not depend on how topics interleave)."""
         used = set(self.required_inputs)
         if self.alpha_enabled:
             used.add("alpha")

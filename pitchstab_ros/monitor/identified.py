@@ -8,7 +8,9 @@ With ``identification.enabled`` (and the alpha input), each assessed tick
        ``identification.debounce_s``; a bound is √(σ² + floor²), σ from the identified
        derivative's, the floor the linear theory's own error (gravity, the nonlinear terms and
        the filtered state enter the equation error too): :data:`FREQUENCY_FLOOR` of c and
-       :data:`DAMPING_FLOOR` of the damping ratio. Each derivative is tested once it is known to
+       :data:`DAMPING_FLOOR` of the damping ratio (:data:`FREQUENCY_FLOOR_Q`,
+       :data:`DAMPING_FLOOR_Q` with the measured q: the moment equation holds as it is). Each
+       derivative is tested once it is known to
        its convergence tolerance (:func:`.identify.known`). The message names the derivative
        and gives both values;
     3. once converged, forecasts again with the identified vehicle (the forecast functions of
@@ -33,7 +35,9 @@ from .verdict import Conditions, GrowthDebounce, LevelHold
 
 __all__ = [
     "DAMPING_FLOOR",
+    "DAMPING_FLOOR_Q",
     "FREQUENCY_FLOOR",
+    "FREQUENCY_FLOOR_Q",
     "NO_IDENTIFICATION",
     "IdentificationTrack",
     "mismatch_of",
@@ -44,6 +48,10 @@ NO_IDENTIFICATION: dict[str, object] = {}
 
 FREQUENCY_FLOOR = 0.05  # ε_c: relative error of c the linear theory allows itself ...
 DAMPING_FLOOR = 0.005  # ... and ε_ζ, of the damping ratio (b is compared to 2ε_ζ√c)
+# With the measured q the moment equation (Eq 3) is fitted as it stands: the floors are the
+# filtered state's errors only (ρ, V to about 1 %).
+FREQUENCY_FLOOR_Q = 0.01
+DAMPING_FLOOR_Q = 0.001
 
 
 def mismatch_of(
@@ -62,11 +70,12 @@ def mismatch_of(
     g_b = hs * st.rho * st.V  # db/d(−D), 1/s
     c_f = abs(g_c * vk.Cm_alpha)
     d_f = vk.Cm_q + vk.Cm_alphadot
+    e_c, e_z = (FREQUENCY_FLOOR_Q, DAMPING_FLOOR_Q) if ident.pitch_rate else (
+        FREQUENCY_FLOOR, DAMPING_FLOOR)  # fmt: skip
     tests = (
-        ("C_m_alpha", ident.Cm_alpha, ident.sigma_Cm_alpha, vk.Cm_alpha, g_c,
-         FREQUENCY_FLOOR * c_f),
+        ("C_m_alpha", ident.Cm_alpha, ident.sigma_Cm_alpha, vk.Cm_alpha, g_c, e_c * c_f),
         ("C_m_q + C_m_alphadot", ident.Cm_damping, ident.sigma_Cm_damping, d_f, g_b,
-         2.0 * DAMPING_FLOOR * math.sqrt(c_f)),
+         2.0 * e_z * math.sqrt(c_f)),
     )  # fmt: skip
     worst = None
     for ok, (label, x, sx, f, g, floor) in zip(
@@ -103,18 +112,20 @@ class IdentificationTrack:
         h: float,
         frame: tuple[Regime, float, float, float, float],
         shown: tuple[Level, str, str, bool],
+        q: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[tuple[Level, str, str, bool], dict[str, object]]:
         """This tick's verdict and the Assessment fields of the identification.
 
         ``alpha`` = (stamps s, values rad) of the alpha input; ``frame`` = (regime, γ0 rad,
         ρ0 kg/m³, β 1/m, √c of the file rad/s); ``shown`` the file's (level, reason, message,
-        held); ``h`` the ċ stencil (s)."""
+        held); ``h`` the ċ stencil (s); ``q`` = (stamps s, values rad/s) of the pitch_rate
+        input when it is used."""
         idf = self.identifier
         idf.forgetting_factor = cfg.ident_forgetting_factor  # type: ignore[attr-defined]
         idf.min_excitation = cfg.ident_min_excitation  # type: ignore[attr-defined]
         regime, gamma0, rho0, beta, wn = frame
         state = (st.V, st.V_d, st.V_dd, st.rho, st.l1, st.l2, st.T, st.T_d, st.T_dd)
-        ident = idf.update(alpha[0], alpha[1], tk, state, vk, wn)
+        ident = idf.update(alpha[0], alpha[1], tk, state, vk, wn, q)
         worst = mismatch_of(ident, vk, st, cfg.ident_k_sigma)  # type: ignore[attr-defined]
         raw = worst is not None
         if raw != self.mismatch:

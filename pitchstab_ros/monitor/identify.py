@@ -1,36 +1,43 @@
-"""In-flight identification of the α equation (Eq 4): C_mα and C_mq + C_mα̇ from the measured α.
+"""In-flight identification of the pitch dynamics: C_mα and C_mq + C_mα̇ from the measured α (and q).
 
 The equations are stated in docs/equations.md, "In-flight identification"; in short:
 
 Equation error
-    Eq 4 with b, c of Eqs 5, 6 is linear in θ = (C_mα, D = C_mq + C_mα̇) once the C_mq that Eq 6
-    carries alone is written r·D, r = C_mq/(C_mq + C_mα̇) of the vehicle file (1 when that sum
-    is 0): α̈ + b₀α̇ + c₀α = φ₁ C_mα + φ₂ D + θ₀, with b₀, c₀ Eqs 5, 6 at D = C_mα = 0,
-    φ₁ = (hσ/L)ρV²α, φ₂ = hσρVα̇ + r(h²σC_Lα ρ²V² + hσρT/m)α, h = S/(2m), θ₀ a constant
-    nuisance term (the trim that gravity gives α).
+    Without q, Eq 4 with b, c of Eqs 5, 6 is linear in θ = (C_mα, D = C_mq + C_mα̇) once the
+    C_mq that Eq 6 carries alone is written r·D, r = C_mq/(C_mq + C_mα̇) of the vehicle file (1
+    when that sum is 0): α̈ + b₀α̇ + c₀α = φ₁ C_mα + φ₂ D + θ₀, with b₀, c₀ Eqs 5, 6 at
+    D = C_mα = 0, φ₁ = (hσ/L)ρV²α, φ₂ = hσρVα̇ + r(h²σC_Lα ρ²V² + hσρT/m)α, h = S/(2m), θ₀ a
+    nuisance (the trim that gravity gives α). With the measured pitch rate q, the moment
+    equation (Eq 3) itself: q̇ = (hσ/L)ρV² (C_mα α + C_m0) + hσρV D (q − (1 − r) a α),
+    a = A₄ρV + T/(mV) (γ̇ = aα, §2), C_m0 a nuisance trim moment: no second derivative, and the
+    damping enters as the product of two measured signals.
 
-Modulating function (nothing is differentiated)
-    Each tick multiplies the equation by ψ = sin⁴(πs) over the window of the last
-    :data:`WINDOW_PERIODS` periods of the file's √c and integrates by parts (ψ, ψ̇ vanish at both
-    ends), so that one regression row holds trapezoid integrals of α itself. V, ρ, T and their
-    rates along the window are the filtered values of the past ticks, interpolated.
+Recursive Fourier-transform regression (Morelli, AIAA-99-4043)
+    Each term of the equation, sampled on its own signal's stamps (derivatives by central
+    differences, the state interpolated linearly between the ticks), is transformed with the
+    test functions exp(−iκφ(t)) at :data:`KAPPA` multiples κ of the vehicle file's pitch phase
+    φ = ∫√c dt (a chirp that follows the file's frequency along the flight), weighted by
+    f^(age in cycles), f = ``identification.forgetting_factor``. The sums are recursive: at
+    each tick the old ones are multiplied by f^(Δφ/2π)·e^(iκΔφ) (kept relative to the tick's
+    phase) and the new samples added, so a tick costs a few array operations whatever the
+    memory. The estimate is the least-squares fit of the complex equations over κ (real and
+    imaginary parts); α noise is out of band, and its bias on the normal equations is of order
+    Δt/memory (neglected).
 
-Estimate and bounds
-    Weighted least squares of the rows, a row's weight λ per pitch cycle of age
-    (λ = ``identification.forgetting_factor``; rows below 1e-3 dropped), with the bias that white
-    α noise puts into the normal equations taken off (bias-compensated least squares) and the
-    rows inconsistent with the last fit (a kick inside their window) left out. The covariance is
-    the sandwich for coloured residuals (Klein & Morelli §5.2; Grauer & Morelli, NASA NTRS
-    20160007740): the rows overlap for a window, so their residuals correlate up to that lag.
+Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
+    The transforms at neighbouring κ share the same data: for a white equation error their
+    correlation is C_kl = 2β/(2β − i(κ_k − κ_l)), β = −ln f/(2π). The covariance is the
+    sandwich ½ s² G⁻¹ Re(ΦᴴCΦ) G⁻¹, G = Re(ΦᴴΦ), s² the residual power over its expectation's
+    degrees of freedom (nκ − ½ tr G⁻¹Re(ΦᴴCΦ)).
 
 Identifiability (``identification.min_excitation``)
-    The excitation is the RMS of α about its mean over the latest window divided by the α noise
-    (σ_n, from the second differences of α). Nothing is identified (``identifiable`` false, NaN
-    values) below ``min_excitation``, with fewer than 2 sign changes of α about its mean in the
-    window (±3σ_n hysteresis), or with G ill-conditioned (condition number of the column-scaled
-    G above 1e8). ``converged``: identifiable, σ(C_mα) below 5 % of |C_mα| and σ·σ(D) below 25 %
-    of max(|C_Lα|, σ|D_file|), the terms of the bracket of Eq 5 it enters (D_file: the vehicle
-    file's, so that a wild estimate does not converge by its own size).
+    The excitation is the RMS of α about its mean over the memory (the same forgetting) divided
+    by the α noise σ_n (from the third differences of α, var Δ³n = 20σ_n²). Nothing is
+    identified (``identifiable`` false, NaN values) below ``min_excitation``, with less than one
+    pitch cycle of data in the memory, or with G ill-conditioned (condition number of the
+    column-scaled G above 1e8). ``converged``: identifiable, σ(C_mα) below 5 % of |C_mα| and
+    σ·σ(D) below 25 % of max(|C_Lα|, σ|D_file|), the terms of the bracket of Eq 5 it enters
+    (D_file: the vehicle file's, so that a wild estimate does not converge by its own size).
 
 Pure: numpy and the physics kernels' vehicle constants, no ROS.
 """
@@ -44,30 +51,39 @@ import numpy as np
 
 from pitchstab_ros.physics import kernels as K  # noqa: N812
 
+from .identify_fit import RAMP as _RAMP
+from .identify_fit import correlation_of, difference_gain, fourier_fit, window
+
 __all__ = [
     "IDENTIFICATION_LABELS",
+    "KAPPA",
     "Identification",
     "Identifier",
+    "correlation_of",
+    "difference_gain",
+    "fourier_fit",
     "identified_constants",
     "known",
-    "modulating_function",
-    "regressors",
-    "weighted_fit",
+    "window",
 ]
 
 _NAN = math.nan
 _TWO_PI = 2.0 * math.pi
-WINDOW_PERIODS = 1.5  # the modulating function spans this many periods of the file's √c
-_SAMPLES_MIN = 16  # α samples in a window
-_ROWS_MIN = 5  # rows before anything is identified
-_OUTLIER = 5.0  # rows with a residual beyond this many robust deviations are left out ...
-_OUTLIER_RUN = 3.0  # ... unless they have been for this many windows
-_W_MIN = 1e-3  # rows weighing less are dropped
-_ROWS_MAX = 4096
-_HIST_TICKS = 1024  # ticks of filtered state kept (the longest window)
-_COND_MAX = 1e8
+#: multiples of the file's pitch frequency the equations are transformed at (the band where the
+#: oscillation is when the file's C_mα is off by up to a factor 3)
+KAPPA = np.linspace(0.55, 1.8, 26)
+_GAP_CYCLES = 0.1  # a gap in a signal longer than this fraction of a pitch period restarts it
 _CONV_CM_ALPHA = 0.05  # converged: σ(C_mα) below this fraction of |C_mα| ...
 _CONV_DAMPING = 0.25  # ... and σ·σ(D) below this fraction of max(|C_Lα|, σ|D|) (Eq 5's bracket)
+_NOISE_D3 = 20.0  # var of the third difference of white noise / its variance
+_CROSSOVER = 0.2  # the fused α's crossover from the vane to the gyro, in units of √c_file
+_RAMP_TERMS = np.array([1.0, -3.0, 3.0, -1.0])  # (1 − x)³: the window as four exponentials
+_JUMP = 10.0  # a misfit this many times its running mean restarts the sums ...
+_MISFIT_RATE = 0.1  # ... a mean over about 10 ticks
+_MISFIT_FLOOR = 1e-4  # (a misfit of 1 % of the equation's amplitude at least)
+_KICK = 8.0  # a second difference of q beyond this many RMS of the past ones is a kick
+_LAG_WIDTHS = 8.0  # the residuals' correlation is taken over this many forgetting rates of κ
+_ZETA_SHAPE = 0.05  # the damping ratio of the noise shape without q (keeps it finite at κ = 1)
 
 # Contract for ground tools: add at the end, never rename or reorder (docs/interface.md).
 IDENTIFICATION_LABELS: tuple[str, ...] = (
@@ -81,13 +97,15 @@ IDENTIFICATION_LABELS: tuple[str, ...] = (
     "cycles",
     "alpha_noise_std",
     "model_mismatch",
+    "pitch_rate_used",
 )
 
 
 class Identification(NamedTuple):
     """The identified derivatives at a tick (per radian, L/V rate convention; NaN where not
     identified), their 1σ bounds, the excitation (α RMS / noise), the flags, the pitch cycles in
-    the memory (weighted by their forgetting) and the estimated α noise (rad)."""
+    the memory (weighted by their forgetting), the estimated α noise (rad), the covariance and
+    whether the moment equation with the measured q was used."""
 
     Cm_alpha: float = _NAN
     Cm_damping: float = _NAN  # C_mq + C_mα̇
@@ -99,136 +117,15 @@ class Identification(NamedTuple):
     cycles: float = 0.0
     alpha_noise_std: float = _NAN
     covariance: tuple[float, float, float] = (_NAN, _NAN, _NAN)  # var α, cov, var D
+    pitch_rate: bool = False
 
     def vector(self, mismatch: bool = False) -> list[float]:
         """Values in :data:`IDENTIFICATION_LABELS` order (flags as 0.0 / 1.0), ``mismatch`` the
         debounced model_mismatch of :mod:`.identified`."""
-        return [float(x) for x in self[: len(IDENTIFICATION_LABELS) - 1]] + [float(mismatch)]
+        return [float(x) for x in self[:9]] + [float(mismatch), float(self.pitch_rate)]
 
 
 NOT_IDENTIFIED = Identification()
-
-
-def modulating_function(s: np.ndarray, T_w: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ψ = sin⁴(πs) on s = (t − t₀)/T_w ∈ [0, 1], and ψ̇, ψ̈ (1/s, 1/s²): ψ and ψ̇ vanish at both
-    ends of the window (docs/equations.md, "In-flight identification")."""
-    k = math.pi / T_w
-    S = np.sin(math.pi * s)
-    C = np.cos(math.pi * s)
-    S2 = S * S
-    psi = S2 * S2
-    psi_d = 4.0 * k * S2 * S * C
-    psi_dd = k * k * (12.0 * S2 * C * C - 4.0 * psi)
-    return psi, psi_d, psi_dd
-
-
-def trapezoid_weights(t: np.ndarray) -> np.ndarray:
-    """Weights of the trapezoid rule on the stamps ``t`` (s): ∫f dt ≈ Σ wᵢ f(tᵢ)."""
-    dt = np.diff(t)
-    w = np.zeros(t.size)
-    w[:-1] += 0.5 * dt
-    w[1:] += 0.5 * dt
-    return w
-
-
-def regressors(
-    vk: K.VehicleConstants,
-    ratio: float,
-    t: np.ndarray,
-    alpha: np.ndarray,
-    state: tuple[np.ndarray, ...],
-) -> tuple[tuple[float, float, float, float], tuple[float, float, float, float, float]]:
-    """(Φ₁, Φ₂, Φ₃, Y) of one window: the equation error of Eq 4 (module doc) multiplied by the
-    modulating function over the window of the stamps ``t`` (s) and integrated by parts, so
-    that only α itself (rad) enters: Y = Φ₁ C_mα + Φ₂ (C_mq + C_mα̇) + Φ₃ θ₀; and the noise
-    products (N₁₁, N₁₂, N₂₂, N₁Y, N₂Y): each of Φ₁, Φ₂, Y is Σ aᵢαᵢ, and white α noise of
-    variance σ² adds σ² Σ aᵢbᵢ to the product of two of them (what :func:`weighted_fit` takes
-    off: bias-compensated least squares).
-
-    ``state`` = (V, V̇, ρ, ρ̇, T, Ṫ) along ``t`` (m/s, m/s², kg/m³, kg/m³/s, N, N/s); ``ratio``
-    r = C_mq/(C_mq + C_mα̇)."""
-    V, Vd, rho, rhod, T, Td = state
-    T_w = float(t[-1] - t[0])
-    psi, psi_d, psi_dd = modulating_function((t - t[0]) / T_w, T_w)
-    dt = trapezoid_weights(t)
-    h = vk.S / (2.0 * vk.m)
-    hs = h * vk.sigma
-    m = vk.m
-    mV = m * V
-    b0 = vk.A4 * rho * V + T / mV  # Eq 5 without the moment derivatives
-    b0_d = vk.A4 * (rhod * V + rho * Vd) + Td / mV - T * Vd / (mV * V)
-    c0 = vk.A4 * (rho * Vd + V * rhod) - T * Vd / (mV * V) + Td / mV  # Eq 6, ȧ
-    g = hs * rho * V  # the damping derivative's factor in Eq 5
-    g_d = hs * (rhod * V + rho * Vd)
-    c_q = ratio * (h * hs * vk.CL_alpha * rho * V * V + hs * T / m) * rho  # Eq 6, C_mq alone
-    # ∫ψα̈ = ∫ψ̈α, ∫ψ b α̇ = −∫(ψb)˙α (ψ, ψ̇ vanish at both ends)
-    ay = dt * (psi_dd - psi_d * b0 - psi * b0_d + psi * c0)  # Eq 4
-    a1 = dt * psi * (hs / vk.L) * rho * V * V  # Eq 6, (V/L)²μσ(−C_mα)
-    a2 = dt * (psi * c_q - psi_d * g - psi * g_d)  # Eq 5, −(V/L)μσD; Eq 6, C_mq
-    rows = (
-        float(np.dot(a1, alpha)),
-        float(np.dot(a2, alpha)),
-        float(dt.dot(psi)),
-        float(np.dot(ay, alpha)),
-    )
-    noise = (
-        float(np.dot(a1, a1)),
-        float(np.dot(a1, a2)),
-        float(np.dot(a2, a2)),
-        float(np.dot(a1, ay)),
-        float(np.dot(a2, ay)),
-    )
-    return rows, noise
-
-
-def weighted_fit(
-    phi: np.ndarray,
-    y: np.ndarray,
-    w: np.ndarray,
-    max_lag: int,
-    noise: tuple[np.ndarray, np.ndarray] | None = None,
-) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """Weighted least squares of ``y`` on the columns of ``phi`` (N × p) with weights ``w``:
-    (θ, its covariance corrected for coloured residuals up to ``max_lag`` rows (module doc), the
-    condition number of the column-scaled normal matrix), or None when singular. ``noise`` =
-    (N, n), the weighted sums of the noise products (p × p, p) that the regressors' own noise
-    adds to ΦᵀWΦ and ΦᵀWy: taken off (bias-compensated least squares)."""
-    scale = np.sqrt(np.einsum("n,ni,ni->i", w, phi, phi))
-    if not np.all(scale > 0.0):
-        return None
-    Z = phi / scale
-    WZ = Z * w[:, None]
-    G = Z.T @ WZ
-    rhs = WZ.T @ y
-    if noise is not None:
-        G = G - noise[0] / np.outer(scale, scale)
-        rhs = rhs - noise[1] / scale
-    ev = np.linalg.eigvalsh(G)  # G is symmetric
-    cond = float(ev[-1] / ev[0]) if ev[0] > 0.0 else math.inf
-    if not cond < _COND_MAX:
-        return None
-    Ginv = np.linalg.inv(G)
-    theta_z = Ginv @ rhs
-    v = y - Z @ theta_z
-    n = v.size
-    L = max(0, min(max_lag, n - 1))
-    wv = w * v
-    sw = float(w.sum())
-    # R(j) = Σ_k w_k v_k v_{k−j}, j = 0..L: one product with the lagged windows of v
-    lagged = np.lib.stride_tricks.sliding_window_view(np.concatenate((np.zeros(L), v)), L + 1)
-    R = (wv @ lagged)[::-1] / sw
-    dof = max(1.0, sw - phi.shape[1] * float(np.max(w)))
-    R *= sw / dof
-    sym = np.concatenate((R[:0:-1], R))  # R(−L) .. R(L)
-    conv = np.column_stack([np.convolve(WZ[:, i], sym)[L : L + n] for i in range(Z.shape[1])])
-    cov_z = Ginv @ (WZ.T @ conv) @ Ginv  # Grauer & Morelli's sandwich
-    cov_white = Ginv * R[0]
-    # Variances never below the white-residual bound (a sample autocorrelation can lower them).
-    d = np.maximum(np.diag(cov_z), np.diag(cov_white))
-    cov_z[np.diag_indices_from(cov_z)] = d
-    theta = theta_z / scale
-    cov = cov_z / np.outer(scale, scale)
-    return theta, cov, cond
 
 
 def known(
@@ -266,105 +163,124 @@ def ratio_of(vk: K.VehicleConstants) -> float:
     return vk.Cm_q / d if d != 0.0 else 1.0
 
 
-_FIELDS = (
-    *("t", "phase", "phi1", "phi2", "phi3", "y", "ms", "noise"),
-    *("n11", "n12", "n22", "n1y", "n2y", "ok"),
-)
+def tick_coefficients(vk: K.VehicleConstants, state: tuple[float, ...]) -> np.ndarray:
+    """(b₀, c₀, (hσ/L)ρV², hσρV, the C_mq part of c per D, hσρV·a) at a tick's filtered state
+    (V, V̇, V̈, ρ, l₁, l₂, T, Ṫ, T̈; SI, l₁ = d ln ρ/dt): the factors of the equation error
+    (module doc; Eqs 5, 6 and §2's a)."""
+    V, Vd, _Vdd, rho, l1, _l2, T, Td, _Tdd = state
+    h = vk.S / (2.0 * vk.m)
+    hs = h * vk.sigma
+    mV = vk.m * V
+    a = vk.A4 * rho * V + T / mV  # Eq 5 without the moment derivatives; §2's a
+    c0 = vk.A4 * rho * (Vd + V * l1) - T * Vd / (mV * V) + Td / mV  # Eq 6, ȧ
+    g = hs * rho * V  # the damping derivative's factor in Eq 5
+    c_q = ratio_of(vk) * (h * hs * vk.CL_alpha * rho * V * V + hs * T / vk.m) * rho  # Eq 6
+    return np.array((a, c0, hs / vk.L * rho * V * V, g, c_q, g * a))
 
 
-class _Rows:
-    """The regression rows kept in memory, one per tick: the window's end (s) and phase (rad),
-    Φ₁, Φ₂, Φ₃, Y, the mean square of α about its mean (rad²), the noise variance (rad²) and
-    the noise products of :func:`regressors` times it; ok is 0 for a row left out (an outlier)."""
+class _Signal:
+    """One measured signal's carried samples (the last three stamps and values, for the
+    differences across ticks) and its transform sums."""
 
-    __slots__ = ("n", *_FIELDS)
+    __slots__ = ("S", "restarted", "start", "t", "x")
 
-    def __init__(self) -> None:
-        self.n = 0
-        for name in _FIELDS:
-            setattr(self, name, np.empty(_ROWS_MAX))
+    def __init__(self, channels: int) -> None:
+        self.t = np.empty(0)
+        self.x = np.empty(0)
+        self.S = np.zeros((channels, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
+        self.start = 0.0  # the first stamp of a run (after a gap), s ...
+        self.restarted = False  # ... just set
 
-    def append(self, row: tuple[float, ...]) -> None:
-        if self.n == _ROWS_MAX:
-            self.keep_from(1)
-        for name, v in zip(_FIELDS, row, strict=True):
-            getattr(self, name)[self.n] = v
-        self.n += 1
+    def take(
+        self, t: np.ndarray, x: np.ndarray, tk: float, gap: float, keep: int
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The carried and new samples up to ``tk`` (s) after the last gap longer than ``gap``
+        (s), or None when fewer than ``keep`` + 1; the last ``keep`` are carried on."""
+        last = self.t[-1] if self.t.size else -math.inf
+        lo = int(np.searchsorted(t, last, side="right"))
+        hi = int(np.searchsorted(t, tk, side="right"))
+        if hi <= lo:
+            return None
+        tt = np.concatenate((self.t, t[lo:hi]))
+        xx = np.concatenate((self.x, x[lo:hi]))
+        if not self.t.size:
+            self.start, self.restarted = float(tt[0]), True
+        dt = np.diff(tt)
+        if dt.size and float(dt.max()) > gap:
+            i = int(np.flatnonzero(dt > gap)[-1]) + 1
+            tt, xx = tt[i:], xx[i:]
+            self.start, self.restarted = float(tt[0]), True
+        self.t, self.x = tt[-keep:], xx[-keep:]
+        if tt.size <= keep:
+            return None
+        return tt, xx
 
-    def keep_from(self, i: int) -> None:
-        """Drop the first ``i`` rows."""
-        i = min(i, self.n)
-        if i <= 0:
-            return
-        for name in _FIELDS:
-            arr = getattr(self, name)
-            arr[: self.n - i] = arr[i : self.n]
-        self.n -= i
-
-
-class _StateHistory:
-    """The filtered state at the last :data:`_HIST_TICKS` ticks: t (s), V, V̇, ln ρ, d ln ρ/dt,
-    T, Ṫ (SI), interpolated linearly to the α stamps of a window."""
-
-    __slots__ = ("n", "t", "x")
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.t = np.empty(_HIST_TICKS)
-        self.x = np.empty((6, _HIST_TICKS))
-
-    def append(self, tk: float, state: tuple[float, ...]) -> None:
-        V, Vd, _Vdd, rho, l1, _l2, T, Td, _Tdd = state
-        if self.n and tk <= self.t[self.n - 1]:
-            return
-        if self.n == _HIST_TICKS:
-            h = _HIST_TICKS // 2
-            self.t[:h] = self.t[h:]
-            self.x[:, :h] = self.x[:, h:]
-            self.n = h
-        self.t[self.n] = tk
-        self.x[:, self.n] = (V, Vd, math.log(rho), l1, T, Td)
-        self.n += 1
-
-    def along(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(V, V̇, ρ, ρ̇, T, Ṫ) at the stamps ``t`` (s, within the history)."""
-        ts = self.t[: self.n]
-        V, Vd, lr, l1, T, Td = (np.interp(t, ts, row[: self.n]) for row in self.x)
-        rho = np.exp(lr)
-        return V, Vd, rho, rho * l1, T, Td
-
-
-def oscillation_changes(a: np.ndarray, band: float) -> int:
-    """Sign changes of ``a`` (rad) about its mean with a hysteresis of ±``band`` (rad)."""
-    d = a - float(a.mean())
-    s = np.where(d > band, 1, np.where(d < -band, -1, 0))
-    s = s[s != 0]
-    return int(np.count_nonzero(s[1:] != s[:-1]))
+    def clear(self) -> None:
+        self.t = np.empty(0)
+        self.x = np.empty(0)
+        self.S[:] = 0.0
+        self.start, self.restarted = 0.0, False
 
 
 class Identifier:
-    """The online estimator (module doc): feed it the α samples and the filtered state at each
-    tick; it keeps one regression row per tick, weighted by its age in pitch cycles."""
+    """The online estimator (module doc): feed it the α (and q) samples and the filtered state
+    at each tick; it keeps the recursive transform sums, weighted by their age in pitch cycles."""
 
-    def __init__(self, forgetting_factor: float = 0.5, min_excitation: float = 5.0) -> None:
+    def __init__(self, forgetting_factor: float = 0.8, min_excitation: float = 4.0) -> None:
         self.forgetting_factor = float(forgetting_factor)
         self.min_excitation = float(min_excitation)
+        self._f = math.nan
         self.clear()
 
     def clear(self) -> None:
-        """Forget every row (a reset)."""
-        self._rows = _Rows()
-        self._hist = _StateHistory()
-        self._phase = 0.0
+        """Forget everything (a reset)."""
+        self._start: float | None = None  # the data's start (s): the window rises from it
+        self._h = [0.0, 0.0]  # the sample steps of α and q, s
+        self._misfit: float | None = None  # the running mean of the fit's relative misfit
+        self._alpha = _Signal(10)
+        self._af = np.empty(0)  # the fused α of the carried samples, rad
+        self._af_t = -math.inf  # the stamp of the last fused one, s
+        self._af_in = (0.0, 0.0)  # q (rad/s) and α (rad) there
+        self._q = _Signal(2)
+        self._moments = np.zeros(3)  # Σw, Σwα, Σwα² (the forgetting's weights)
+        self._noise = np.zeros(2)  # Σw (Δ³α)², Σw
+        self._q_noise = np.zeros(2)  # Σw (Δ³q)², Σw
+        self._q_d2 = np.zeros(2)  # Σw (Δ²q)², Σw: the kick detector's scale
+        self._cycles = 0.0
         self._tick_t: float | None = None
+        self._coef: np.ndarray | None = None
         self._omega = _TWO_PI
-        self._changes = 0
-        self._T_w = 0.0
-        self._excitation = _NAN
-        self._last_fit: tuple[np.ndarray, float] | None = None
-        self._run_t = 0.0
-        self._run_start: float | None = None
         self.latest = NOT_IDENTIFIED
+
+    def _forgetting(self) -> None:
+        f = self.forgetting_factor
+        if f != self._f:
+            self._f = f
+            self._beta = -math.log(f) / _TWO_PI  # forgetting rate per radian of phase
+            # exp(ψ s): the weight's exponentials and the test function at phase ψ (κ-major)
+            rates = self._beta + _RAMP * np.arange(_RAMP_TERMS.size)
+            self._s = (rates[None, :] - 1j * KAPPA[:, None]).ravel()
+            self._bands: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
+
+    def _band(self, cycles: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """The transforms' correlation over κ (:func:`correlation_of`), the Bartlett taper of
+        the residuals' (real and imaginary rows) and the number of independent real equations,
+        for the memory's effective forgetting rate: β, or 1/(2π cycles) while fewer cycles
+        than the forgetting's 1/(2πβ) are in it."""
+        step = float(KAPPA[1] - KAPPA[0])
+        beta = max(self._beta, 1.0 / (_TWO_PI * max(cycles, 1e-9)))
+        lag = min(KAPPA.size - 1, max(1, math.ceil(_LAG_WIDTHS * beta / step)))
+        got = self._bands.get(lag)
+        if got is None:
+            k = np.arange(2 * KAPPA.size) // 2  # the real and imaginary rows of each κ
+            k = np.abs(np.subtract.outer(k, k))
+            beta_lag = lag * step / _LAG_WIDTHS
+            # independent real equations: the band over the transforms' noise bandwidth 2πβ
+            n_real = 2.0 * float(KAPPA[-1] - KAPPA[0] + step) / (_TWO_PI * beta_lag)
+            taper = np.maximum(0.0, 1.0 - k / (lag + 1.0))
+            got = (correlation_of(KAPPA, beta_lag), taper, n_real)
+            self._bands[lag] = got
+        return got
 
     def update(
         self,
@@ -374,119 +290,246 @@ class Identifier:
         state: tuple[float, ...],
         vk: K.VehicleConstants,
         omega: float,
+        q: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Identification:
-        """Take the α samples ``t``, ``x`` (s, rad; sorted stamps, at least the last
-        ``WINDOW_PERIODS`` periods) up to the tick ``tk`` (s); ``state`` = (V, V̇, V̈, ρ, l₁, l₂,
+        """Take the α samples ``t``, ``x`` (s, rad; sorted stamps) up to the tick ``tk`` (s) and
+        those of q, ``q`` = (stamps s, rad/s) when measured; ``state`` = (V, V̇, V̈, ρ, l₁, l₂,
         T, Ṫ, T̈) at ``tk`` (SI, l₁ = d ln ρ/dt, l₂ = ½ d² ln ρ/dt²); ``omega`` the vehicle
         file's √c now (rad/s; NaN or <= 0: the last one). Returns (and keeps in :attr:`latest`)
         this tick's identification."""
+        self._forgetting()
         if omega > 0.0 and math.isfinite(omega):
             self._omega = omega
         om = self._omega
-        if self._tick_t is not None:
-            self._phase += om * max(0.0, tk - self._tick_t)
-        self._tick_t = tk
-        self._hist.append(tk, state)
-        self._add_row(t, x, tk, vk, om)
-        self.latest = self._estimate(vk, state)
+        t_prev = self._tick_t
+        coef = tick_coefficients(vk, state)
+        prev = self._coef if self._coef is not None and t_prev is not None else coef
+        if t_prev is not None and tk > t_prev:
+            dphi = om * (tk - t_prev)
+            rot = np.exp(-dphi * self._s)  # age the sums by Δφ, relative to the new tick
+            self._alpha.S *= rot
+            self._q.S *= rot
+            decay = math.exp(-self._beta * dphi)
+            self._moments *= decay
+            self._noise *= decay
+            self._q_noise *= decay
+            self._q_d2 *= decay
+            self._cycles = self._cycles * decay + dphi / _TWO_PI
+            span = tk - t_prev
+        else:
+            t_prev, span = tk, 0.0
+        self._tick_t, self._coef = tk, coef
+        slope = (coef - prev) / span if span > 0.0 else coef * 0.0
+        gap = _GAP_CYCLES * _TWO_PI / om
+        drop = None
+        if q is not None:
+            drop = self._add_q(q[0], q[1], tk, om, gap, coef, slope)
+        self._add_alpha(t, x, tk, om, gap, coef, slope, q, drop)
+        self.latest = self._estimate(vk, q is not None)
         return self.latest
 
-    def _add_row(
-        self,
-        t: np.ndarray,
-        x: np.ndarray,
-        tk: float,
-        vk: K.VehicleConstants,
-        om: float,
-    ) -> None:
-        T_w = WINDOW_PERIODS * _TWO_PI / om
-        hi = int(np.searchsorted(t, tk, side="right"))
-        lo = int(np.searchsorted(t, tk - T_w, side="left"))
-        if hi - lo < _SAMPLES_MIN:
+    def _restart(self, sig: _Signal) -> None:
+        """When a signal (re)started (its first samples, or after a gap): both sums start again
+        from its first stamp, so that every term of an equation covers the same stamps."""
+        if sig.restarted:
+            sig.restarted = False
+            if self._start is None or sig.start > self._start:
+                if self._start is not None:
+                    self._alpha.S[:] = 0.0
+                    self._q.S[:] = 0.0
+                self._start = sig.start
+
+    def _weights(self, tt: np.ndarray, span: np.ndarray, tk: float, om: float) -> np.ndarray:
+        """The test functions times the forgetting, the trapezoid weights and the rise of the
+        window from the start of the data (:func:`window`'s ramp the other way), n × nκ."""
+        psi = (tt - tk) * om  # phase relative to the tick, rad (<= 0)
+        w = 0.5 * span
+        u = (tt - self._start) * (om * _RAMP)  # the phase since the start, in ramp units
+        if u.size and float(u[0]) < 40.0:
+            w = w * (1.0 - np.exp(-np.maximum(u, 0.0))) ** 3
+        return np.exp(np.multiply.outer(psi, self._s)) * w[:, None]
+
+    def _fused(self, T, A, q, a, om) -> np.ndarray:
+        """α through the complementary filter α̇_f = q − aα_f + ω_c(α − α_f) (the kinematics
+        of Eq 2 with the measured q; ω_c = :data:`_CROSSOVER` √c_file) at the stamps ``T`` of
+        the α samples ``A``: in the band of the pitch oscillation it is the integrated gyro, the
+        vane's noise reduced by ω_c/ω (module doc). Gravity's g cos γ/V is left out: it only
+        offsets α_f by a slowly varying trim (the trim moment's column takes it). Trapezoidal
+        input, no lag."""
+        carried = int(np.searchsorted(T, self._af_t, side="right"))
+        old = self._af[self._af.size - carried :] if carried else self._af[:0]
+        Tn, An = T[carried:], A[carried:]
+        if Tn.size == 0:
+            return old
+        qn = np.interp(Tn, q[0], q[1])
+        wc = _CROSSOVER * om
+        if carried:
+            t0, x0, (q0, a0) = T[carried - 1], float(old[-1]), self._af_in
+        else:
+            t0, x0, q0, a0 = float(Tn[0]), float(An[0]), float(qn[0]), float(An[0])
+        k = a + wc
+        inp = qn + wc * An
+        prev_inp = np.concatenate(([q0 + wc * a0], inp[:-1]))
+        dt = np.diff(np.concatenate(([t0], Tn)))
+        lam = np.exp(-k * dt)
+        u = 0.5 * (inp + prev_inp) * ((1.0 - lam) / k if k > 0.0 else dt)
+        P = np.cumprod(lam)
+        xf = P * (x0 + np.cumsum(u / P))
+        Af = np.concatenate((old, xf))
+        self._af, self._af_t, self._af_in = Af[-3:], float(T[-1]), (float(qn[-1]), float(An[-1]))
+        return Af
+
+    def _add_alpha(self, t, x, tk, om, gap, coef, slope, q, drop) -> None:
+        got = self._alpha.take(t, x, tk, gap, 3)
+        self._restart(self._alpha)
+        if got is None:
             return
-        tt = t[lo:hi]
-        if tt[0] - (tk - T_w) > 0.1 * T_w or tk - tt[-1] > 0.1 * T_w:
-            return  # the window is not covered
-        if float(np.max(np.diff(tt))) > 0.1 * T_w:
-            return  # a gap
-        a = x[lo:hi]
-        hist = self._hist
-        if hist.n < 2 or hist.t[0] > tt[0]:
-            return  # the filtered state does not reach back over the window yet
-        st_c = hist.along(tt)
-        row, nprod = regressors(vk, ratio_of(vk), tt, a, st_c)
-        d2 = a[2:] - 2.0 * a[1:-1] + a[:-2]
-        noise = (1.4826 * float(np.median(np.abs(d2)))) ** 2 / 6.0  # var of Δ²n = 6σ²
-        ms = float(np.var(a))
-        self._changes = oscillation_changes(a, 3.0 * math.sqrt(noise))
-        mid = 0.5 * (tt[0] + tt[-1]) - tk
-        self._T_w = T_w
-        self._excitation = math.sqrt(ms / noise) if noise > 0.0 else math.inf
-        nz = tuple(noise * x for x in nprod)
-        self._rows.append((tk, self._phase + om * mid, *row, ms, noise, *nz, self._accept(row)))
+        T, A = got  # the samples i = 2 .. n-2 are this tick's (centred differences)
+        span = T[3:] - T[1:-2]
+        wspan = span  # the trapezoid weights (times 2)
+        if drop is not None:  # the stamps of a kick in q: left out of every term
+            wspan = np.where((T[2:-1] >= drop[0]) & (T[2:-1] <= drop[1]), 0.0, span)
+        s = np.diff(A[1:]) / np.diff(T[1:])
+        self._h[0] = 0.5 * float(span.mean())  # the sample step, s
+        a = A[2:-1]
+        ad = (A[3:] - A[1:-2]) / span
+        add = 2.0 * (s[1:] - s[:-1]) / span
+        tt = T[2:-1]
+        Kc = coef[:, None] + np.multiply.outer(slope, tt - tk)  # the factors along the stamps
+        b0, c0, k1, g, cq, ga = Kc
+        X = np.empty((10, a.size))
+        # Eq 4 at D = C_mα = 0 is X0 + X7 + X8; the differences' terms apart (their gain in
+        # the band is corrected at the fit, see _estimate)
+        X[0] = add
+        X[7] = b0 * ad
+        X[8] = c0 * a
+        X[1] = k1 * a  # Eq 6, (V/L)²μσ(−C_mα)
+        X[2] = g * ad  # Eq 5, −(V/L)μσD ...
+        X[9] = cq * a  # ... and Eq 6, C_mq
+        X[3] = 1.0  # trim
+        af = a
+        if q is not None and q[0].size:
+            af = self._fused(T, A, q, float(coef[0]), om)[2:-1]
+        X[4] = ga * af  # the moment equation's C_mα̇ γ̇ (times −(1 − r))
+        X[5] = k1  # trim moment C_m0
+        X[6] = k1 * af  # the moment equation's stiffness, Eq 3
+        W = self._weights(tt, wspan, tk, om)
+        self._alpha.S += X @ W
+        wr = np.exp(self._beta * (tt - tk) * om) * wspan * 0.5
+        self._moments += (wr.sum(), wr @ a, wr @ (a * a))
+        d3 = np.diff(A, 3)
+        wn = np.exp(self._beta * (T[3:] - tk) * om)
+        self._noise += (wn @ (d3 * d3), wn.sum())
 
-    def _accept(self, row: tuple[float, float, float, float]) -> float:
-        """1.0 for a row consistent with the last fit, 0.0 for an outlier: its residual beyond
-        :data:`_OUTLIER` robust deviations of the last fit's (a kick or a step inside its window:
-        Eq 4 does not hold across an impulse). After :data:`_OUTLIER_RUN` windows of outliers in
-        a row the vehicle has changed: rows are taken again."""
-        if self._last_fit is None:
-            return 1.0
-        theta, scale = self._last_fit
-        v = abs(row[3] - (theta[0] * row[0] + theta[1] * row[1] + theta[2] * row[2]))
-        if v <= _OUTLIER * scale or self._run_t >= _OUTLIER_RUN * self._T_w:
-            self._run_t = 0.0
-            self._run_start = None
-            return 1.0
-        t = self._tick_t or 0.0
-        if self._run_start is None:
-            self._run_start = t
-        self._run_t = t - self._run_start
-        return 0.0
+    def _add_q(self, t, x, tk, om, gap, coef, slope) -> tuple[float, float] | None:
+        """Add the q samples to the sums of the moment equation; returns the stamps (s) around
+        a kick left out (None when none): a step of q (an impulsive moment, Eq 3 does not hold
+        across it) is a second difference of q beyond :data:`_KICK` RMS of the past ones."""
+        got = self._q.take(t, x, tk, gap, 3)
+        self._restart(self._q)
+        if got is None:
+            return None
+        T, Q = got  # the samples i = 2 .. n-2 are this tick's
+        span = T[3:] - T[1:-2]
+        tt = T[2:-1]
+        d2 = Q[2:] - 2.0 * Q[1:-1] + Q[:-2]  # centred at 1 .. n-2
+        sq, sw = self._q_d2
+        drop = None
+        wspan = span
+        if sw > 0.0:
+            big = np.zeros(T.size, dtype=bool)
+            big[1:-1] = np.abs(d2) > _KICK * math.sqrt(sq / sw)
+            near = big[1:-2] | big[2:-1] | big[3:]  # a point whose difference spans the step
+            if near.any():
+                wspan = np.where(near, 0.0, span)
+                hit = tt[near]
+                h = float(span.max())
+                drop = (float(hit[0]) - 0.25 * h, float(hit[-1]) + 0.25 * h)
+                d2 = d2[~big[1:-1]]
+        wd = np.exp(self._beta * (T[-d2.size :] - tk) * om) if d2.size else d2
+        self._q_d2 += (wd @ (d2 * d2), wd.sum())
+        g = coef[3] + slope[3] * (tt - tk)
+        X = np.empty((2, tt.size))
+        X[0] = (Q[3:] - Q[1:-2]) / span  # q̇, Eq 3
+        self._h[1] = 0.5 * float(span.mean())
+        X[1] = g * Q[2:-1]  # hσρV q
+        self._q.S += X @ self._weights(tt, wspan, tk, om)
+        d3 = np.diff(Q, 3)
+        wn = np.exp(self._beta * (T[3:] - tk) * om)
+        self._q_noise += (wn @ (d3 * d3), wn.sum())
+        return drop
 
-    def _fit(
-        self, phi: np.ndarray, y: np.ndarray, w: np.ndarray, lag: int
-    ) -> tuple[np.ndarray, np.ndarray, float] | None:
-        rows, n = self._rows, y.size
-        n11, n12, n22, n1y, n2y = (
-            float(np.dot(w, getattr(rows, k)[:n])) for k in ("n11", "n12", "n22", "n1y", "n2y")
+    def _noise_shape(self, vk: K.VehicleConstants, with_q: bool, noise: float) -> np.ndarray:
+        """How the equation error's noise scales over κ (the equations are divided by it):
+        α noise n through Eq 4, |c − ω² + ibω|·n at ω = κ√c_file with the latest identified
+        (else the file's) c and a damping ratio of :data:`_ZETA_SHAPE`; with q, α noise through
+        the stiffness and gyro noise n_q through q̇, c·n + iω n_q. Complex, so that the
+        divided equations' noise has the correlation of :func:`correlation_of` (module doc)."""
+        om = self._omega * KAPPA
+        c = self._omega * self._omega
+        last = self.latest
+        if last.identifiable and vk.Cm_alpha != 0.0 and last.Cm_alpha / vk.Cm_alpha > 0.0:
+            c *= last.Cm_alpha / vk.Cm_alpha
+        if with_q:
+            sq, snq = self._q_noise
+            nq = math.sqrt(sq / snq / _NOISE_D3) if snq > 0.0 else 0.0
+            lam = c * noise + 1j * om * nq
+        else:
+            lam = c - om * om + 2j * _ZETA_SHAPE * self._omega * om
+        top = float(np.abs(lam).max())
+        if not top > 0.0:
+            return np.ones(KAPPA.size, dtype=complex)
+        return np.where(np.abs(lam) < 1e-3 * top, 1e-3 * top, lam)
+
+    def _jumped(self, y: np.ndarray, fitted: np.ndarray) -> bool:
+        """Whether the fit's relative misfit |y − Φθ|²/|y|² jumped beyond :data:`_JUMP` times its
+        running mean and :data:`_MISFIT_FLOOR` (an impulse the equation does not hold across, e.g. a pitch kick seen in
+        α alone): then every sum starts again from now (the window rises from here) and True."""
+        v = y - fitted
+        mis = float(np.vdot(v, v).real) / max(float(np.vdot(y, y).real), 1e-300)
+        typ = self._misfit
+        if typ is not None and mis > _JUMP * typ and mis > _MISFIT_FLOOR:
+            self._alpha.S[:] = 0.0
+            self._q.S[:] = 0.0
+            self._start, self._cycles, self._misfit = self._tick_t, 0.0, None
+            return True
+        self._misfit = mis if typ is None else typ + _MISFIT_RATE * (mis - typ)
+        return False
+
+    def _estimate(self, vk: K.VehicleConstants, with_q: bool) -> Identification:
+        sw, swa, swa2 = self._moments
+        sn, snw = self._noise
+        if not (sw > 0.0 and snw > 0.0):
+            return NOT_IDENTIFIED
+        mean = swa / sw
+        rms = math.sqrt(max(0.0, swa2 / sw - mean * mean))
+        noise = math.sqrt(sn / snw / _NOISE_D3)
+        excitation = rms / noise if noise > 0.0 else math.inf
+        cycles = self._cycles
+        base = Identification(
+            excitation=excitation, cycles=cycles, alpha_noise_std=noise, pitch_rate=with_q
         )
-        N = np.array([[n11, n12, 0.0], [n12, n22, 0.0], [0.0, 0.0, 0.0]])
-        return weighted_fit(phi, y, w, lag, (N, np.array([n1y, n2y, 0.0])))
-
-    def _estimate(self, vk: K.VehicleConstants, state: tuple[float, ...]) -> Identification:
-        rows = self._rows
-        if rows.n == 0:
-            return NOT_IDENTIFIED
-        lam = self.forgetting_factor
-        age = (self._phase - rows.phase[: rows.n]) / _TWO_PI  # cycles
-        w = np.power(lam, np.maximum(age, 0.0))
-        keep = np.flatnonzero(w >= _W_MIN)
-        rows.keep_from(int(keep[0]) if keep.size else rows.n)
-        n = rows.n
-        w = w[-n:] if n else w[:0]
-        if n < _ROWS_MIN:
-            return NOT_IDENTIFIED
-        sw = float(w.sum())
-        noise = math.sqrt(float(np.dot(w, rows.noise[:n])) / sw)
-        excitation = self._excitation
-        cycles = 0.5 * self._changes
-        base = Identification(excitation=excitation, cycles=cycles, alpha_noise_std=noise)
-        phi = np.column_stack((rows.phi1[:n], rows.phi2[:n], rows.phi3[:n]))
-        # Rows overlap for a window's length: the residuals correlate up to that lag.
-        dt_row = (rows.t[n - 1] - rows.t[0]) / (n - 1)
-        lag = math.ceil(self._T_w / dt_row) if dt_row > 0.0 else 0
-        y = rows.y[:n]
-        fit = self._fit(phi, y, w * rows.ok[:n], lag)
-        self._last_fit = None
-        if fit is not None and n >= 2 * lag + _ROWS_MIN:  # a fit of two windows and more
-            v = np.abs(y - phi @ fit[0])[rows.ok[:n] > 0.0]
-            self._last_fit = (fit[0], 1.4826 * float(np.median(v)))
-        if not (excitation >= self.min_excitation and self._changes >= 2):
+        if not (excitation >= self.min_excitation and cycles >= 1.0):
             return base
+        S = self._alpha.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
+        if with_q:
+            Sq = self._q.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
+            r = ratio_of(vk)
+            phi = np.column_stack((S[6], Sq[1] - (1.0 - r) * S[4], S[5]))
+            y = Sq[0] * difference_gain(KAPPA * self._omega, self._h[1])[0]
+        else:
+            g1, g2 = difference_gain(KAPPA * self._omega, self._h[0])
+            phi = np.column_stack((S[1], g1 * S[2] + S[9], S[3]))
+            y = g2 * S[0] + g1 * S[7] + S[8]
+        lam = self._noise_shape(vk, with_q, noise)
+        lam /= math.sqrt(float(np.mean(lam.real**2 + lam.imag**2)))
+        corr, taper, n_real = self._band(cycles)
+        fit = fourier_fit(phi, y, lam[:, None] * corr * lam.conj()[None, :], taper, n_real)
         if fit is None:
             return base
         theta, cov, _cond = fit
+        if self._jumped(y, phi @ theta):
+            return base
         sa, sd = math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])
         converged = all(known(vk, float(theta[0]), sa, sd))
         return Identification(
@@ -500,4 +543,5 @@ class Identifier:
             cycles=cycles,
             alpha_noise_std=noise,
             covariance=(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])),
+            pitch_rate=with_q,
         )

@@ -516,9 +516,10 @@ class Monitor:
         if cfg.ident_enabled and cfg.alpha_enabled:
             ch = self._channels["alpha"]
             frame = (regime, gamma0, rho0, beta, wn)
+            q = self._channels["pitch_rate"] if cfg.pitch_rate_enabled else None
             (level, reason, message, held), extra = self._ident.assess(
                 tk, cfg, (ch.tb[: ch.n], ch.xb[: ch.n]), vk, st, self._grid, self._h, frame,
-                (level, reason, message, held),
+                (level, reason, message, held), None if q is None else (q.tb[: q.n], q.xb[: q.n]),
             )  # fmt: skip
         return _assessment(
             **extra,

@@ -4,8 +4,9 @@ Subscribes the telemetry inputs, feeds them to :class:`pitchstab_ros.monitor.Mon
 publishes its assessments, to the interface of docs/interface.md:
 
 - inputs ``velocity``, ``altitude``, ``density``, ``pressure``, ``temperature``, ``thrust``,
-  ``alpha``, ``pitch_rate`` (relative names, remappable), sensor-data QoS overridable by ``qos_overrides``, the
-  message type of each chosen by the read-only parameter ``inputs.<name>.type``;
+  ``alpha``, ``pitch_rate`` (relative names, remappable), sensor-data QoS overridable by
+  ``qos_overrides``, the message type of each chosen by the read-only parameter
+  ``inputs.<name>.type``;
 - outputs ``~/warning`` (latched DiagnosticStatus), ``~/coefficients``, ``~/forecast``,
   ``~/envelope``, and ``/diagnostics`` at 1 Hz of the node clock (a status per input, the
   stability status, the node's own status, and ``input types``: publishers of another

@@ -41,6 +41,7 @@ __all__ = [
     "ALPHA_NOISE_RAD",
     "ALPHA_RATE_HZ",
     "CASES",
+    "GYRO_NOISE_RAD_S",
     "IdentificationRun",
     "fly",
     "format_rows",
@@ -50,6 +51,7 @@ __all__ = [
 NAN = math.nan
 ALPHA_RATE_HZ = 100.0
 ALPHA_NOISE_RAD = 0.0017  # 0.1 deg: a good air-data vane or an INS/air-data blend
+GYRO_NOISE_RAD_S = 0.002  # 0.11 deg/s white at 100 Hz: a tactical MEMS gyro with vibration
 # (label, parameter, factor) of the vehicle file; None: the right file.
 CASES: tuple[tuple[str, str | None, float], ...] = (
     ("right file", None, 1.0),
@@ -97,15 +99,20 @@ def flown(
     case: tuple[str, str | None, float],
     seed: int,
     alpha_noise: float = ALPHA_NOISE_RAD,
+    gyro_noise: float | None = None,
 ) -> tuple[list[Assessment], tuple[float, float]]:
     """The monitor's assessments on one seed of ``case`` over ``traj`` (α noise ``alpha_noise``
-    rad), and the vehicle file's (C_m_alpha, C_m_q + C_m_alphadot) it was given."""
+    rad; with ``gyro_noise`` rad/s a measured q too, ``inputs.pitch_rate.enabled``), and the
+    vehicle file's (C_m_alpha, C_m_q + C_m_alphadot) it was given."""
     _label, key, factor = case
     overrides: dict[str, object] = {"inputs.alpha.enabled": True, "identification.enabled": True}
     if key is not None:
         overrides[key] = _file_value(sc, key) * factor
     specs = dict(sc.sensors)
     specs["alpha"] = SensorSpec(ALPHA_RATE_HZ, alpha_noise)
+    if gyro_noise is not None:
+        specs["pitch_rate"] = SensorSpec(ALPHA_RATE_HZ, gyro_noise)
+        overrides["inputs.pitch_rate.enabled"] = True
     streams = sample_sensors(traj, specs, seed)
     monitor = Monitor(monitor_config_for(sc, overrides))
     out: list[Assessment] = []
@@ -122,11 +129,12 @@ def fly(
     seed: int,
     truth: tuple[np.ndarray, np.ndarray, float, float],
     alpha_noise: float = ALPHA_NOISE_RAD,
+    gyro_noise: float | None = None,
 ) -> IdentificationRun:
     """Fly one seed of ``case`` over the simulated ``traj``; ``truth`` = (t, true α, onset time
-    s or NaN, onset altitude m or NaN)."""
+    s or NaN, onset altitude m or NaN); ``gyro_noise`` (rad/s): with a measured q."""
     label = case[0]
-    out, _file = flown(sc, traj, case, seed, alpha_noise)
+    out, _file = flown(sc, traj, case, seed, alpha_noise, gyro_noise)
     t_true, a_true, t_onset, y_onset = truth
     ids = [a for a in out if a.identification]
     ok = [a for a in ids if a.identification[_I["identifiable"]] > 0.0]
@@ -177,8 +185,10 @@ def run(
     seeds: Sequence[int],
     cases: Sequence[tuple[str, str | None, float]],
     alpha_noise: float = ALPHA_NOISE_RAD,
+    gyro_noise: float | None = None,
 ) -> list[IdentificationRun]:
-    """Every (scenario, case, seed); the wrong-file cases only for :data:`WRONG_FILE_SCENARIOS`."""
+    """Every (scenario, case, seed); the wrong-file cases only for :data:`WRONG_FILE_SCENARIOS`;
+    with a measured q of noise ``gyro_noise`` (rad/s) unless None."""
     runs = []
     for name in scenarios:
         sc = load_scenario(name)
@@ -187,7 +197,7 @@ def run(
         for case in cases:
             if case[1] is not None and sc.name not in WRONG_FILE_SCENARIOS:
                 continue
-            runs.extend(fly(sc, traj, case, s, truth, alpha_noise) for s in seeds)
+            runs.extend(fly(sc, traj, case, s, truth, alpha_noise, gyro_noise) for s in seeds)
     return runs
 
 
@@ -261,6 +271,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=ALPHA_NOISE_RAD,
         help=f"alpha sensor noise, rad (default {ALPHA_NOISE_RAD:g}: 0.1 deg)",
     )
+    p.add_argument(
+        "--pitch-rate",
+        choices=("both", "with", "without"),
+        default="both",
+        help="fly with a measured pitch rate q (gyro noise --gyro-noise), without, or both "
+        "(two tables; default)",
+    )
+    p.add_argument(
+        "--gyro-noise",
+        type=float,
+        default=GYRO_NOISE_RAD_S,
+        help=f"pitch-rate sensor noise, rad/s (default {GYRO_NOISE_RAD_S:g})",
+    )
     args = p.parse_args(argv)
     if args.seeds < 1:
         p.error("--seeds must be >= 1")
@@ -269,10 +292,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     cases = CASES if args.cases is None else tuple(c for c in CASES if c[0] in args.cases)
     if not cases:
         p.error(f"no such case; known: {[c[0] for c in CASES]}")
+    if not (args.gyro_noise >= 0.0 and math.isfinite(args.gyro_noise)):
+        p.error("--gyro-noise must be >= 0 rad/s")
+    modes = {"both": (False, True), "with": (True,), "without": (False,)}[args.pitch_rate]
+    tables = []
     try:
-        runs = run(
-            args.scenarios or scenario_names(), range(1, args.seeds + 1), cases, args.alpha_noise
-        )
+        for with_q in modes:
+            gyro = args.gyro_noise if with_q else None
+            runs = run(
+                args.scenarios or scenario_names(),
+                range(1, args.seeds + 1),
+                cases,
+                args.alpha_noise,
+                gyro,
+            )
+            head = "with pitch rate q" if with_q else "without pitch rate (alpha only)"
+            tables.append(f"{head}:\n{format_rows(runs)}")
     except (ValueError, OSError) as exc:
         print(f"validate_identification: {exc}", file=sys.stderr)
         return 2
@@ -280,12 +315,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .identification_plot import plot_identification
 
         sc = load_scenario((args.scenarios or scenario_names())[0])
-        out, file_values = flown(sc, sc.simulate(), cases[0], 1, args.alpha_noise)
+        gyro = args.gyro_noise if modes[-1] else None
+        out, file_values = flown(sc, sc.simulate(), cases[0], 1, args.alpha_noise, gyro)
         plot_identification(
             sc, out, file_values, f"{sc.name}, vehicle file {cases[0][0]}", args.plot
         )
         print(f"plot: {args.plot}")
-    print(format_rows(runs))
+    print("\n\n".join(tables))
     print()
     print(__doc__.split("Columns", 1)[1].strip())
     return 0

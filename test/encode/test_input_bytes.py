@@ -37,7 +37,11 @@ CASES = [
         Imu,
         (
             *("orientation", "orientation_covariance", "angular_velocity"),
-            *("angular_velocity_covariance", "linear_acceleration", "linear_acceleration_covariance"),
+            *(
+                "angular_velocity_covariance",
+                "linear_acceleration",
+                "linear_acceleration_covariance",
+            ),
         ),
     ),
 ]

@@ -14,8 +14,10 @@ from pitchstab_ros.monitor.identify import (
     IDENTIFICATION_LABELS,
     Identification,
     Identifier,
+    correlation_of,
+    fourier_fit,
     identified_constants,
-    weighted_fit,
+    window,
 )
 from pitchstab_ros.physics import kernels as K  # noqa: N812
 from pitchstab_ros.physics.vehicle import Vehicle
@@ -87,7 +89,7 @@ def test_noisy_estimate_bounds_cover_the_truth_and_match_the_spread():
     est, sig = [], []
     for seed in range(40):
         t, a, _b, _c = _flight(vk, n_s=3.0, noise=0.001, seed=seed)
-        last = _identify(vk, t, a)[-1]
+        last = _identify(vk, t, a, forgetting=0.8)[-1]  # the shipped forgetting factor
         assert last.identifiable
         est.append((last.Cm_alpha, last.Cm_damping))
         sig.append((last.sigma_Cm_alpha, last.sigma_Cm_damping))
@@ -114,40 +116,46 @@ def test_noise_only_is_not_identifiable():
         assert last.alpha_noise_std == pytest.approx(0.002, rel=0.25)
 
 
-def test_weighted_fit_white_is_ordinary_least_squares():
-    """Lag 0, equal weights: θ and its covariance are numpy lstsq's with s² (XᵀX)⁻¹."""
+def test_fourier_fit_uncorrelated_is_ordinary_least_squares():
+    """Uncorrelated residuals (C = I): θ and its covariance are numpy lstsq's of the real and
+    imaginary parts, with s² (XᵀX)⁻¹."""
     rng = np.random.default_rng(1)
-    X = np.column_stack((rng.normal(size=200), rng.normal(size=200) * 30.0, np.ones(200)))
-    y = X @ np.array([1.5, -0.2, 3.0]) + rng.normal(0.0, 0.1, 200)
-    theta, cov, _cond = weighted_fit(X, y, np.ones(200), 0)
-    ref, res, *_ = np.linalg.lstsq(X, y, rcond=None)
-    s2 = float(res[0]) / (200 - 3)
+    n = 40
+    phi = rng.normal(size=(n, 3)) + 1j * rng.normal(size=(n, 3))
+    phi[:, 1] *= 30.0
+    y = phi @ np.array([1.5, -0.2, 3.0]) + 0.1 * (rng.normal(size=n) + 1j * rng.normal(size=n))
+    theta, cov, _cond = fourier_fit(phi, y, np.eye(n))
+    X = np.vstack((phi.real, phi.imag))
+    Y = np.concatenate((y.real, y.imag))
+    ref, res, *_ = np.linalg.lstsq(X, Y, rcond=None)
+    s2 = float(res[0]) / (2 * n - 3)
     np.testing.assert_allclose(theta, ref, rtol=1e-10)
-    np.testing.assert_allclose(np.diag(cov), np.diag(s2 * np.linalg.inv(X.T @ X)), rtol=1e-9)
+    np.testing.assert_allclose(cov, s2 * np.linalg.inv(X.T @ X), rtol=1e-9)
 
 
-def test_weighted_fit_coloured_bound_matches_monte_carlo():
-    """AR(1) residuals (φ = 0.9) on smooth regressors: the white bound is far too small, the
-    corrected one (lag 40) within 35 % of the spread over 300 realisations."""
-    n = 400
-    tt = np.arange(n) * 0.05
-    X = np.column_stack((np.sin(tt), np.cos(0.7 * tt), np.ones(n)))
+def test_fourier_fit_coloured_bound_matches_monte_carlo():
+    """White noise transformed with the window (forgetting and ramp) at neighbouring multiples
+    of the phase (computed here sample by sample): the transforms correlate, the uncorrelated
+    bound is off by more than 25 %, the bound with :func:`correlation_of` within 15 % of the
+    spread over 300 realisations."""
     rng = np.random.default_rng(7)
+    f = 0.8
+    beta = -math.log(f) / (2.0 * math.pi)
+    kappa = np.linspace(0.55, 1.8, 26)
+    psi = np.arange(-60.0, 0.0, 0.05)  # phase relative to now, rad
+    z = window(psi, beta)[:, None] * np.exp(-1j * np.multiply.outer(psi, kappa)) * 0.05
+    phi = np.column_stack((1.0 / (1.0 + 1j * (kappa - 1.0) * 8.0), 1j * kappa, np.ones(26)))
     est, sig, white = [], [], []
     for _ in range(300):
-        e = np.empty(n)
-        e[0] = rng.normal()
-        for i in range(1, n):
-            e[i] = 0.9 * e[i - 1] + rng.normal() * math.sqrt(1 - 0.81)
-        y = X @ np.array([1.0, 2.0, 0.5]) + 0.1 * e
-        theta, cov, _ = weighted_fit(X, y, np.ones(n), 40)
-        _theta0, cov0, _ = weighted_fit(X, y, np.ones(n), 0)
+        y = phi @ np.array([1.0, 2.0, 0.5]) + rng.normal(size=psi.size) @ z * 0.3
+        theta, cov, _ = fourier_fit(phi, y, correlation_of(kappa, beta))
+        _t0, cov0, _ = fourier_fit(phi, y, np.eye(26))
         est.append(theta[0])
         sig.append(math.sqrt(cov[0, 0]))
         white.append(math.sqrt(cov0[0, 0]))
     spread = float(np.std(est))
-    assert float(np.median(white)) < 0.5 * spread
-    assert float(np.median(sig)) == pytest.approx(spread, rel=0.35)
+    assert abs(float(np.median(white)) / spread - 1.0) > 0.25
+    assert float(np.median(sig)) == pytest.approx(spread, rel=0.15)
 
 
 def test_labels_and_vector():
@@ -159,8 +167,10 @@ def test_labels_and_vector():
         "sigma_Cm_alpha",
         "sigma_Cm_q_plus_Cm_alphadot",
     )
-    assert IDENTIFICATION_LABELS[-1] == "model_mismatch"
-    assert ident.vector(True) == [-0.6, -2.5, 0.01, 0.5, 12.0, 1.0, 1.0, 1.5, 0.002, 1.0]
+    assert IDENTIFICATION_LABELS[9:] == ("model_mismatch", "pitch_rate_used")
+    assert ident.vector(True) == [-0.6, -2.5, 0.01, 0.5, 12.0, 1.0, 1.0, 1.5, 0.002, 1.0, 0.0]
+    with_q = ident._replace(pitch_rate=True)
+    assert with_q.vector() == [-0.6, -2.5, 0.01, 0.5, 12.0, 1.0, 1.0, 1.5, 0.002, 0.0, 1.0]
     assert len(ident.vector()) == len(IDENTIFICATION_LABELS)
 
 
@@ -204,8 +214,96 @@ def test_identified_vehicle_sets_the_more_severe_level():
             assert b_id < 0.0  # the identified vehicle is undamped: its envelope grows
             assert level is Level.ERROR and message.startswith("Identified vehicle: ")
             assert reason in ("envelope_growing", "envelope_forecast_high")
-            assert extra["identification"][-1] == 1.0  # model_mismatch, behind the ERROR
+            assert extra["identification"][9] == 1.0  # model_mismatch, behind the ERROR
         else:
             assert b_id > 0.0
             assert (level, reason, message) == shown[:3]
-            assert extra["identification"][-1] == 0.0
+            assert extra["identification"][9] == 0.0
+
+
+def _with_q(vk, t, a, b, c, noise_q=0.0, seed=0):
+    """q = α̇ + aα of the exact solution (Eq 2 without gravity, T = 0: γ̇ = aα, §2)."""
+    wd = math.sqrt(c - 0.25 * b * b)
+    env = 0.05 * np.exp(-0.5 * b * t)
+    ad = env * (-0.5 * b * np.cos(wd * t) - wd * np.sin(wd * t))
+    q = ad + vk.A4 * RHO * V * a
+    return q + noise_q * np.random.default_rng([seed, 1]).standard_normal(t.size)
+
+
+def test_pitch_rate_moment_equation_exact_and_tighter():
+    """With the measured q the moment equation (Eq 3) is fitted: noise-free, both derivatives to
+    2e-3 (the complementary filter's trapezoid rule, (ωh)²/12) and the pitch_rate flag set; with
+    α noise 0.001 rad and gyro noise 0.002 rad/s over 20
+    seeds the damping's spread is at most 0.6 of the α-only one's, and the truth is inside ±2σ
+    at >= 85 % of seeds."""
+    vk = VEHICLE.constants
+    t, a, b, c = _flight(vk, n_s=4.0)
+    q = _with_q(vk, t, a, b, c)
+    idf = Identifier(0.8, 4.0)
+    wn = math.sqrt(c)
+    state = (V, 0.0, 0.0, RHO, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for k in range(1, 41):
+        last = idf.update(t, a, k / 10.0, state, vk, wn, (t, q))
+    assert last.pitch_rate and last.identifiable and last.converged
+    assert last.Cm_alpha == pytest.approx(-0.6, rel=2e-3)
+    assert last.Cm_damping == pytest.approx(-2.5, rel=2e-3)
+    est_q, sig_q, est_a = [], [], []
+    for seed in range(20):
+        t, a, b, c = _flight(vk, n_s=4.0, noise=0.001, seed=seed)
+        q = _with_q(vk, t, a, b, c, 0.002, seed)
+        iq, ia = Identifier(0.8, 4.0), Identifier(0.8, 4.0)
+        for k in range(1, 41):
+            lq = iq.update(t, a, k / 10.0, state, vk, wn, (t, q))
+            la = ia.update(t, a, k / 10.0, state, vk, wn)
+        est_q.append((lq.Cm_alpha, lq.Cm_damping))
+        sig_q.append((lq.sigma_Cm_alpha, lq.sigma_Cm_damping))
+        est_a.append(la.Cm_damping)
+    est_q, sig_q = np.array(est_q), np.array(sig_q)
+    assert est_q[:, 1].std() <= 0.6 * np.std(est_a)
+    inside = np.all(np.abs(est_q - np.array([-0.6, -2.5])) <= 2.0 * sig_q, axis=1)
+    assert inside.mean() >= 0.85
+
+
+def test_a_kick_in_q_is_left_out(monkeypatch):
+    """A pitch kick (q steps by 0.3 rad/s at t = 2 s: an impulsive moment that Eq 3 does not hold
+    across; α goes on from the new α̇) in the middle of the record: the estimate with the kick
+    is the one of the same flight without it to 0.5 %; with the kick detector and the misfit
+    jump's restart off it is not."""
+    from pitchstab_ros.monitor import identify
+
+    vk = VEHICLE.constants
+    t, a, b, c = _flight(vk, n_s=4.0)
+    q = _with_q(vk, t, a, b, c)
+    wn = math.sqrt(c)
+    wd = math.sqrt(c - 0.25 * b * b)
+    state = (V, 0.0, 0.0, RHO, 0.0, 0.0, 0.0, 0.0, 0.0)
+    after = t >= 2.005
+    tau = t[after] - 2.005
+    a0 = 0.05 * math.exp(-0.5 * b * 2.005) * math.cos(wd * 2.005)
+    ad0 = (
+        0.05
+        * math.exp(-0.5 * b * 2.005)
+        * (-0.5 * b * math.cos(wd * 2.005) - wd * math.sin(wd * 2.005))
+    )
+    B = (ad0 + 0.3 + 0.5 * b * a0) / wd  # α̇ jumps by Δq, α is continuous
+    env = np.exp(-0.5 * b * tau)
+    a_kick, q_kick = a.copy(), q.copy()
+    a_kick[after] = env * (a0 * np.cos(wd * tau) + B * np.sin(wd * tau))
+    ad = env * (
+        (-0.5 * b * a0 + wd * B) * np.cos(wd * tau) - (wd * a0 + 0.5 * b * B) * np.sin(wd * tau)
+    )
+    q_kick[after] = ad + vk.A4 * RHO * V * a_kick[after]
+
+    def last_of(aa, qq):
+        idf = Identifier(0.8, 4.0)
+        for k in range(1, 41):
+            last = idf.update(t, aa, k / 10.0, state, vk, wn, (t, qq))
+        return last
+
+    plain, kicked = last_of(a, q), last_of(a_kick, q_kick)
+    assert kicked.identifiable
+    assert kicked.Cm_damping == pytest.approx(plain.Cm_damping, rel=0.005)
+    assert kicked.Cm_alpha == pytest.approx(plain.Cm_alpha, rel=0.005)
+    monkeypatch.setattr(identify, "_KICK", math.inf)
+    monkeypatch.setattr(identify, "_JUMP", math.inf)
+    assert abs(last_of(a_kick, q_kick).Cm_damping / plain.Cm_damping - 1.0) > 0.5

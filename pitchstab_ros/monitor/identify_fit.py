@@ -1,0 +1,104 @@
+"""The frequency-domain regression of the in-flight identification (:mod:`.identify`): the
+window of the transforms, their correlation over κ, the least-squares fit with its bounds for
+coloured residuals, and the gain of the central differences in the band.
+
+Stated in docs/equations.md, "In-flight identification". Pure numpy.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+__all__ = ["RAMP", "correlation_of", "difference_gain", "fourier_fit", "window"]
+
+RAMP = 1.0  # γ of the window's rise from now, per radian of phase (:func:`window`)
+_COND_MAX = 1e8
+
+
+def window(psi: np.ndarray, beta: float) -> np.ndarray:
+    """The weight at phase ``psi`` (rad, <= 0) before now: e^(βψ)(1 − e^(γψ))³, γ = :data:`RAMP`
+    (forgetting rate ``beta`` per radian; it vanishes at now with two derivatives, so that the
+    newest samples' noise does not leak into the band through a step)."""
+    return np.exp(beta * psi) * (1.0 - np.exp(RAMP * psi)) ** 3
+
+
+@functools.lru_cache(maxsize=64)
+def _correlation(kappa: tuple[float, ...], beta: float) -> np.ndarray:
+    k = np.array(kappa)
+    psi = np.linspace(-40.0 / beta, 0.0, 20001)
+    w2 = window(psi, beta) ** 2
+    d = np.unique(np.round(k[:, None] - k[None, :], 12))
+    spec = np.trapezoid(w2[None, :] * np.exp(-1j * d[:, None] * psi[None, :]), psi, axis=1)
+    spec /= np.trapezoid(w2, psi)
+    out = spec[np.searchsorted(d, np.round(k[:, None] - k[None, :], 12))]
+    out.flags.writeable = False
+    return out
+
+
+def correlation_of(kappa: np.ndarray, beta: float) -> np.ndarray:
+    """C_kl = ∫w²e^(−i(κ_k − κ_l)ψ)dψ / ∫w²dψ, w = :func:`window`: the correlation of the
+    weighted transforms of white noise at the multiples ``kappa`` of the phase, forgetting rate
+    ``beta`` per radian (module doc); by the trapezoid rule on a fine grid (cached)."""
+    return _correlation(tuple(float(k) for k in kappa), float(beta))
+
+
+def fourier_fit(
+    phi: np.ndarray,
+    y: np.ndarray,
+    corr: np.ndarray,
+    taper: np.ndarray | None = None,
+    n_real: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Least squares of the complex equations ``y`` ≈ ``phi`` θ (nκ, nκ × p; θ real) with the
+    residual correlation ``corr`` (nκ × nκ): (θ, its covariance (module doc), the condition
+    number of the column-scaled normal matrix), or None when singular."""
+    ph = phi.conj().T
+    G = (ph @ phi).real
+    scale = np.sqrt(np.diag(G))
+    if not np.all(scale > 0.0):
+        return None
+    Gs = G / np.outer(scale, scale)
+    try:
+        Gs_inv = np.linalg.inv(Gs)
+    except np.linalg.LinAlgError:
+        return None
+    cond = float(np.abs(Gs).sum(axis=0).max() * np.abs(Gs_inv).sum(axis=0).max())
+    if not cond < _COND_MAX:
+        return None
+    Ginv = Gs_inv / np.outer(scale, scale)
+    theta = Ginv @ (ph @ y).real
+    v = y - phi @ theta
+    B = (ph @ (corr @ phi)).real
+    GB = Ginv @ B
+    dof = float(np.trace(corr).real) - 0.5 * float(np.trace(GB))
+    if not dof > 0.0:
+        return None
+    s2 = float(v.real @ v.real + v.imag @ v.imag) / dof
+    cov = 0.5 * s2 * (GB @ Ginv)
+    if taper is not None:  # the residuals' own correlation over neighbouring κ (Bartlett)
+        Z = np.empty((2 * y.size, phi.shape[1]))
+        Z[0::2], Z[1::2] = phi.real, phi.imag
+        r = np.empty(2 * y.size)
+        r[0::2], r[1::2] = v.real, v.imag
+        p = phi.shape[1]
+        small = n_real / (n_real - p) if n_real is not None and n_real > p + 1.0 else y.size / dof
+        R = np.multiply.outer(r, r) * taper * small
+        cov_e = Ginv @ (Z.T @ R @ Z) @ Ginv
+        d = np.maximum(np.diag(cov), np.diag(cov_e))
+        cov = cov_e
+        cov[np.diag_indices_from(cov)] = d
+    return theta, cov, cond
+
+
+def difference_gain(omega: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse gains of the central first and second differences at ``omega`` (rad/s) on
+    a step of ``h`` (s): ωh/sin ωh and (ωh/2)²/sin²(ωh/2); the transforms of the differenced
+    terms are multiplied by them, so that the derivatives are exact in the band."""
+    x = omega * h
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g1 = np.where(x > 1e-8, x / np.sin(x), 1.0)
+        s2 = np.sin(0.5 * x)
+        g2 = np.where(x > 1e-8, (0.5 * x) ** 2 / (s2 * s2), 1.0)
+    return g1, g2
