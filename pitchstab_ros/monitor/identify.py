@@ -483,8 +483,9 @@ class Identifier:
 
     def _jumped(self, y: np.ndarray, fitted: np.ndarray) -> bool:
         """Whether the fit's relative misfit |y − Φθ|²/|y|² jumped beyond :data:`_JUMP` times its
-        running mean and :data:`_MISFIT_FLOOR` (an impulse the equation does not hold across, e.g. a pitch kick seen in
-        α alone): then every sum starts again from now (the window rises from here) and True."""
+        running mean and :data:`_MISFIT_FLOOR` (an impulse the equation does not hold across,
+        e.g. a pitch kick seen in α alone): then every sum starts again from now (the window
+        rises from here) and True."""
         v = y - fitted
         mis = float(np.vdot(v, v).real) / max(float(np.vdot(y, y).real), 1e-300)
         typ = self._misfit
