@@ -51,8 +51,8 @@ import numpy as np
 
 from pitchstab_ros.physics import kernels as K  # noqa: N812
 
+from .identify_fit import _RAMP_TERMS, correlation_of, difference_gain, fourier_fit, window
 from .identify_fit import RAMP as _RAMP
-from .identify_fit import correlation_of, difference_gain, fourier_fit, window
 
 __all__ = [
     "IDENTIFICATION_LABELS",
@@ -72,12 +72,12 @@ _TWO_PI = 2.0 * math.pi
 #: multiples of the file's pitch frequency the equations are transformed at (the band where the
 #: oscillation is when the file's C_mα is off by up to a factor 3)
 KAPPA = np.linspace(0.55, 1.8, 26)
+_CADENCE_MAX = 5  # the estimator is updated at least every this many ticks
 _GAP_CYCLES = 0.1  # a gap in a signal longer than this fraction of a pitch period restarts it
 _CONV_CM_ALPHA = 0.05  # converged: σ(C_mα) below this fraction of |C_mα| ...
 _CONV_DAMPING = 0.25  # ... and σ·σ(D) below this fraction of max(|C_Lα|, σ|D|) (Eq 5's bracket)
 _NOISE_D3 = 20.0  # var of the third difference of white noise / its variance
 _CROSSOVER = 0.2  # the fused α's crossover from the vane to the gyro, in units of √c_file
-_RAMP_TERMS = np.array([1.0, -3.0, 3.0, -1.0])  # (1 − x)³: the window as four exponentials
 _JUMP = 10.0  # a misfit this many times its running mean restarts the sums ...
 _MISFIT_RATE = 0.1  # ... a mean over about 10 ticks
 _MISFIT_FLOOR = 1e-4  # (a misfit of 1 % of the equation's amplitude at least)
@@ -247,7 +247,12 @@ class Identifier:
         self._q_noise = np.zeros(2)  # Σw (Δ³q)², Σw
         self._q_d2 = np.zeros(2)  # Σw (Δ²q)², Σw: the kick detector's scale
         self._cycles = 0.0
-        self._tick_t: float | None = None
+        self._tick_t: float | None = None  # the last update's tick, s
+        self._last_tick: float | None = None  # the last tick, s
+        self._phase = 0.0  # the file's phase at the last tick, rad ...
+        self._phase_done = 0.0  # ... and at the last update
+        self._pending = 0  # ticks since the last update
+        self._tick_dt = 0.0  # the last tick interval, s
         self._coef: np.ndarray | None = None
         self._omega = _TWO_PI
         self.latest = NOT_IDENTIFIED
@@ -300,12 +305,20 @@ class Identifier:
         self._forgetting()
         if omega > 0.0 and math.isfinite(omega):
             self._omega = omega
-        om = self._omega
+        if self._last_tick is not None and tk > self._last_tick:
+            self._tick_dt = tk - self._last_tick
+            self._phase += self._omega * self._tick_dt  # the file's phase, rad
+        self._last_tick = tk
+        self._pending += 1
         t_prev = self._tick_t
+        if t_prev is not None and self._pending < self._cadence():
+            return self.latest  # the estimate is refreshed every quarter cycle (module doc)
+        self._pending = 0
         coef = tick_coefficients(vk, state)
         prev = self._coef if self._coef is not None and t_prev is not None else coef
         if t_prev is not None and tk > t_prev:
-            dphi = om * (tk - t_prev)
+            dphi = self._phase - self._phase_done
+            om = dphi / (tk - t_prev)  # the mean rate of the phase since the last update
             rot = np.exp(-dphi * self._s)  # age the sums by Δφ, relative to the new tick
             self._alpha.S *= rot
             self._q.S *= rot
@@ -317,16 +330,24 @@ class Identifier:
             self._cycles = self._cycles * decay + dphi / _TWO_PI
             span = tk - t_prev
         else:
-            t_prev, span = tk, 0.0
-        self._tick_t, self._coef = tk, coef
+            om, span = self._omega, 0.0
+        self._tick_t, self._coef, self._phase_done = tk, coef, self._phase
         slope = (coef - prev) / span if span > 0.0 else coef * 0.0
-        gap = _GAP_CYCLES * _TWO_PI / om
+        gap = _GAP_CYCLES * _TWO_PI / self._omega
         drop = None
         if q is not None:
             drop = self._add_q(q[0], q[1], tk, om, gap, coef, slope)
         self._add_alpha(t, x, tk, om, gap, coef, slope, q, drop)
         self.latest = self._estimate(vk, q is not None)
         return self.latest
+
+    def _cadence(self) -> int:
+        """Ticks between the estimator's updates: a quarter of the file's pitch period at the
+        tick rate, 1 to :data:`_CADENCE_MAX`."""
+        per_tick = self._omega * self._tick_dt  # rad of phase per tick
+        if not per_tick > 0.0:
+            return 1
+        return max(1, min(_CADENCE_MAX, int(0.5 * math.pi / per_tick)))
 
     def _restart(self, sig: _Signal) -> None:
         """When a signal (re)started (its first samples, or after a gap): both sums start again

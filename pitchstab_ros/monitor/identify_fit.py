@@ -7,8 +7,6 @@ Stated in docs/equations.md, "In-flight identification". Pure numpy.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 __all__ = ["RAMP", "correlation_of", "difference_gain", "fourier_fit", "window"]
@@ -24,24 +22,20 @@ def window(psi: np.ndarray, beta: float) -> np.ndarray:
     return np.exp(beta * psi) * (1.0 - np.exp(RAMP * psi)) ** 3
 
 
-@functools.lru_cache(maxsize=64)
-def _correlation(kappa: tuple[float, ...], beta: float) -> np.ndarray:
-    k = np.array(kappa)
-    psi = np.linspace(-40.0 / beta, 0.0, 20001)
-    w2 = window(psi, beta) ** 2
-    d = np.unique(np.round(k[:, None] - k[None, :], 12))
-    spec = np.trapezoid(w2[None, :] * np.exp(-1j * d[:, None] * psi[None, :]), psi, axis=1)
-    spec /= np.trapezoid(w2, psi)
-    out = spec[np.searchsorted(d, np.round(k[:, None] - k[None, :], 12))]
-    out.flags.writeable = False
-    return out
+_RAMP_TERMS = np.array([1.0, -3.0, 3.0, -1.0])  # (1 − x)³: the window as four exponentials
 
 
 def correlation_of(kappa: np.ndarray, beta: float) -> np.ndarray:
-    """C_kl = ∫w²e^(−i(κ_k − κ_l)ψ)dψ / ∫w²dψ, w = :func:`window`: the correlation of the
-    weighted transforms of white noise at the multiples ``kappa`` of the phase, forgetting rate
-    ``beta`` per radian (module doc); by the trapezoid rule on a fine grid (cached)."""
-    return _correlation(tuple(float(k) for k in kappa), float(beta))
+    """C_kl = ∫w²e^(−i(κ_k − κ_l)ψ)dψ / ∫w²dψ over ψ <= 0, w = :func:`window`: the correlation
+    of the weighted transforms of white noise at the multiples ``kappa`` of the phase,
+    forgetting rate ``beta`` per radian (module doc). w² is a sum of exponentials e^(sψ), whose
+    integral against e^(−iΔψ) is 1/(s − iΔ)."""
+    j = np.arange(_RAMP_TERMS.size)
+    c = np.multiply.outer(_RAMP_TERMS, _RAMP_TERMS).ravel()
+    rate = (2.0 * beta + RAMP * np.add.outer(j, j)).ravel()
+    d = kappa[:, None] - kappa[None, :]
+    spec = (c / (rate - 1j * d[..., None])).sum(axis=-1)
+    return spec / float((c / rate).sum())
 
 
 def fourier_fit(
