@@ -79,7 +79,8 @@ _CONV_DAMPING = 0.25  # ... and σ·σ(D) below this fraction of max(|C_Lα|, σ
 _NOISE_D3 = 20.0  # var of the third difference of white noise / its variance
 _CROSSOVER = 0.2  # the fused α's crossover from the vane to the gyro, in units of √c_file
 _JUMP = 10.0  # a misfit this many times its running mean restarts the sums ...
-_MISFIT_RATE = 0.1  # ... a mean over about 10 ticks
+_MISFIT_RATE = 0.1  # ... a mean over about 10 updates
+_COV_RATE = 0.3  # the covariance's running mean over about 3 updates
 _MISFIT_FLOOR = 1e-4  # (a misfit of 1 % of the equation's amplitude at least)
 _KICK = 8.0  # a second difference of q beyond this many RMS of the past ones is a kick
 _LAG_WIDTHS = 8.0  # the residuals' correlation is taken over this many forgetting rates of κ
@@ -237,6 +238,7 @@ class Identifier:
         self._start: float | None = None  # the data's start (s): the window rises from it
         self._h = [0.0, 0.0]  # the sample steps of α and q, s
         self._misfit: float | None = None  # the running mean of the fit's relative misfit
+        self._cov: np.ndarray | None = None  # the running mean of the covariance
         self._alpha = _Signal(10)
         self._af = np.empty(0)  # the fused α of the carried samples, rad
         self._af_t = -math.inf  # the stamp of the last fused one, s
@@ -358,6 +360,7 @@ class Identifier:
                 if self._start is not None:
                     self._alpha.S[:] = 0.0
                     self._q.S[:] = 0.0
+                    self._cov = None
                 self._start = sig.start
 
     def _weights(self, tt: np.ndarray, span: np.ndarray, tk: float, om: float) -> np.ndarray:
@@ -513,7 +516,7 @@ class Identifier:
         if typ is not None and mis > _JUMP * typ and mis > _MISFIT_FLOOR:
             self._alpha.S[:] = 0.0
             self._q.S[:] = 0.0
-            self._start, self._cycles, self._misfit = self._tick_t, 0.0, None
+            self._start, self._cycles, self._misfit, self._cov = self._tick_t, 0.0, None, None
             return True
         self._misfit = mis if typ is None else typ + _MISFIT_RATE * (mis - typ)
         return False
@@ -552,6 +555,10 @@ class Identifier:
         theta, cov, _cond = fit
         if self._jumped(y, phi @ theta):
             return base
+        # the sandwich's own scatter from update to update is large (few degrees of freedom):
+        # its running mean over the last updates (reset with the sums)
+        prev = self._cov
+        self._cov = cov = cov if prev is None else prev + _COV_RATE * (cov - prev)
         sa, sd = math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])
         converged = all(known(vk, float(theta[0]), sa, sd))
         return Identification(
