@@ -177,14 +177,14 @@
       # inputs.alpha.enabled), check the vehicle file against them (WARN model_mismatch) and
       # forecast with the identified vehicle too once converged
       enabled: false
-      # weight a regression row keeps per pitch cycle of age (exponential forgetting; memory 1/(-ln
-      # f) cycles), in (0, 1)
+      # weight the data keep per pitch cycle of age (exponential forgetting; memory 1/(-ln f)
+      # cycles), in (0, 1)
       forgetting_factor: 0.8
       # model_mismatch when the identified frequency or damping is more than this many of its bounds
       # (1 sigma with the linear theory's error floor) from the vehicle file's (> 0)
       k_sigma: 3.0
       # the mismatch must hold (and clear) for this long before it is set (reset), s (>= 0)
       debounce_s: 0.5
-      # identify nothing below this excitation: RMS of alpha about its mean over the latest window /
-      # the alpha noise (estimated from its second differences) (> 0)
+      # identify nothing below this excitation: RMS of alpha about its mean over the memory / the
+      # alpha noise (estimated from its third differences) (> 0)
       min_excitation: 4.0

@@ -8,27 +8,32 @@ Equation error
     when that sum is 0): α̈ + b₀α̇ + c₀α = φ₁ C_mα + φ₂ D + θ₀, with b₀, c₀ Eqs 5, 6 at
     D = C_mα = 0, φ₁ = (hσ/L)ρV²α, φ₂ = hσρVα̇ + r(h²σC_Lα ρ²V² + hσρT/m)α, h = S/(2m), θ₀ a
     nuisance (the trim that gravity gives α). With the measured pitch rate q, the moment
-    equation (Eq 3) itself: q̇ = (hσ/L)ρV² (C_mα α + C_m0) + hσρV D (q − (1 − r) a α),
-    a = A₄ρV + T/(mV) (γ̇ = aα, §2), C_m0 a nuisance trim moment: no second derivative, and the
-    damping enters as the product of two measured signals.
+    equation (Eq 3) itself: q̇ = (hσ/L)ρV² (C_mα α_f + C_m0) + hσρV D (q − (1 − r) a α_f),
+    a = A₄ρV + T/(mV) (γ̇ = aα, §2), C_m0 a nuisance trim moment, α_f the measured α through a
+    complementary filter with the integrated q (:meth:`Identifier._fused`).
 
 Recursive Fourier-transform regression (Morelli, AIAA-99-4043)
     Each term of the equation, sampled on its own signal's stamps (derivatives by central
-    differences, the state interpolated linearly between the ticks), is transformed with the
-    test functions exp(−iκφ(t)) at :data:`KAPPA` multiples κ of the vehicle file's pitch phase
-    φ = ∫√c dt (a chirp that follows the file's frequency along the flight), weighted by
-    f^(age in cycles), f = ``identification.forgetting_factor``. The sums are recursive: at
-    each tick the old ones are multiplied by f^(Δφ/2π)·e^(iκΔφ) (kept relative to the tick's
-    phase) and the new samples added, so a tick costs a few array operations whatever the
-    memory. The estimate is the least-squares fit of the complex equations over κ (real and
-    imaginary parts); α noise is out of band, and its bias on the normal equations is of order
-    Δt/memory (neglected).
+    differences, their gain in the band corrected; the state interpolated linearly between the
+    updates), is transformed with the test functions exp(−iκφ) at :data:`KAPPA` multiples κ of
+    the vehicle file's pitch phase φ = ∫√c dt (a chirp that follows the file's frequency along
+    the flight), weighted by the window of :func:`.identify_fit.window`: forgetting f^(age in
+    cycles), f = ``identification.forgetting_factor``, rising smoothly from now and from the
+    start of the data. The window is a sum of four exponentials, so the sums are recursive: at
+    each update the stored ones are rotated and decayed by the phase since the last update and
+    the new samples added, a cost that does not grow with the memory. The estimator is updated
+    every quarter of the file's pitch period (1 to :data:`_CADENCE_MAX` ticks); the ticks between
+    keep its latest estimate.
 
 Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
-    The transforms at neighbouring κ share the same data: for a white equation error their
-    correlation is C_kl = 2β/(2β − i(κ_k − κ_l)), β = −ln f/(2π). The covariance is the
-    sandwich ½ s² G⁻¹ Re(ΦᴴCΦ) G⁻¹, G = Re(ΦᴴΦ), s² the residual power over its expectation's
-    degrees of freedom (nκ − ½ tr G⁻¹Re(ΦᴴCΦ)).
+    The sandwich G⁻¹BG⁻¹ of :func:`.identify_fit.fourier_fit`: the transforms' correlation over κ
+    (:func:`.identify_fit.correlation_of`) times the equation error's spectrum, or, where
+    larger, the residuals' own products over neighbouring κ (Bartlett), averaged over the last
+    updates.
+
+Impulses
+    A step of q (a pitch kick) is left out of every term (:data:`_KICK`); without q, a jump of the
+    fit's misfit (:data:`_JUMP`) starts the sums again.
 
 Identifiability (``identification.min_excitation``)
     The excitation is the RMS of α about its mean over the memory (the same forgetting) divided
@@ -267,6 +272,7 @@ class Identifier:
             # exp(ψ s): the weight's exponentials and the test function at phase ψ (κ-major)
             rates = self._beta + _RAMP * np.arange(_RAMP_TERMS.size)
             self._s = (rates[None, :] - 1j * KAPPA[:, None]).ravel()
+            self._rates, self._minus_i_kappa = rates, -1j * KAPPA
             self._bands: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
 
     def _band(self, cycles: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -371,7 +377,10 @@ class Identifier:
         u = (tt - self._start) * (om * _RAMP)  # the phase since the start, in ramp units
         if u.size and float(u[0]) < 40.0:
             w = w * (1.0 - np.exp(-np.maximum(u, 0.0))) ** 3
-        return np.exp(np.multiply.outer(psi, self._s)) * w[:, None]
+        # exp(ψ(β_j − iκ)) as exp(−iκψ)·(exp(β_jψ)·w): one complex exponential per κ
+        E = np.exp(np.multiply.outer(psi, self._minus_i_kappa))
+        R = np.exp(np.multiply.outer(psi, self._rates)) * w[:, None]
+        return (E[:, :, None] * R[:, None, :]).reshape(psi.size, -1)
 
     def _fused(self, T, A, q, a, om) -> np.ndarray:
         """α through the complementary filter α̇_f = q − aα_f + ω_c(α − α_f) (the kinematics

@@ -511,7 +511,7 @@ _IDENTIFICATION = (
     _p(
         "identification.forgetting_factor",
         0.8,
-        "weight a regression row keeps per pitch cycle of age (exponential forgetting; memory "
+        "weight the data keep per pitch cycle of age (exponential forgetting; memory "
         "1/(-ln f) cycles), in (0, 1)",
         "",
         min=0.0,
@@ -543,8 +543,8 @@ _IDENTIFICATION = (
     _p(
         "identification.min_excitation",
         4.0,
-        "identify nothing below this excitation: RMS of alpha about its mean over the latest "
-        "window / the alpha noise (estimated from its second differences) (> 0)",
+        "identify nothing below this excitation: RMS of alpha about its mean over the memory "
+        "/ the alpha noise (estimated from its third differences) (> 0)",
         "",
         min=0.0,
         min_exclusive=True,

@@ -1,11 +1,13 @@
 """In-flight identification against the truth: fly scenarios with a wrong vehicle file, score it.
 
 ``python -m pitchstab_ros.sim.validate_identification`` prints one row per (scenario, vehicle
-file) over the seeds. Each scenario is flown once by the nonlinear simulation (Eqs 1-3, the true
-vehicle of its file); each seed samples its sensors with their noise plus a measured α
-(:data:`ALPHA_RATE_HZ`, white noise :data:`ALPHA_NOISE_RAD`) and feeds them to a monitor
-configured as :func:`pitchstab_ros.sim.validate.monitor_config_for` does, with
-``identification.enabled`` and the vehicle file's derivative scaled by the case's factor.
+file) over the seeds, in two tables: without and with a measured pitch rate (``--pitch-rate``).
+Each scenario is flown once by the nonlinear simulation (Eqs 1-3, the true vehicle of its file);
+each seed samples its sensors with their noise plus a measured α (:data:`ALPHA_RATE_HZ`, white
+noise :data:`ALPHA_NOISE_RAD`) and, in the second table, a gyro's q (the same rate, white noise
+:data:`GYRO_NOISE_RAD_S`, ``inputs.pitch_rate.enabled``), and feeds them to a monitor configured
+as :func:`pitchstab_ros.sim.validate.monitor_config_for` does, with ``identification.enabled``
+and the vehicle file's derivative scaled by the case's factor.
 
 Columns (over the seeds; "-" where there is nothing to count)
     mismatch: seeds with a model_mismatch at any tick (the identification's debounced flag, also

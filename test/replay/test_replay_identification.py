@@ -99,3 +99,80 @@ def test_identification_topic_equals_the_monitor_fed_directly(short_bag, wrong_f
     text = format_summary(summary)
     assert "identified vehicle (t=" in text and "C_m_alpha = -0.1" in text
     assert "with model_mismatch (first at t=" in text
+
+
+@pytest.fixture(scope="module")
+def bag_with_imu(tmp_path_factory) -> Path:
+    """The first UNTIL_S s of the shipped bag plus the simulated flight's pitch rate as
+    sensor_msgs/msg/Imu on /pitch_rate (REP 103 body frame: angular_velocity.y = -q), 100 Hz,
+    stamped with its sample time, a gyro noise of 0.002 rad/s."""
+    import numpy as np
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Imu
+
+    from pitchstab_ros.bag import BagWriter, QosProfile
+    from pitchstab_ros.sim.scenario import load_scenario
+
+    traj = load_scenario("reentry_probe").simulate()
+    t = np.arange(0.0, UNTIL_S, 0.01)
+    q = traj.sample(t).q + 0.002 * np.random.default_rng(13).standard_normal(t.size)
+    out = tmp_path_factory.mktemp("bag") / "reentry_imu"
+    src = open_bag(BAG)
+    imu = []
+    for k, (tk, qk) in enumerate(zip(t, q, strict=True)):
+        m = Imu()
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(k * 10_000_000, 1_000_000_000)
+        m.header.frame_id = "base_link"
+        m.angular_velocity.y = -float(qk)
+        imu.append((round(tk * 1e9), serialize_message(m)))
+    rows = [r for r in src.raw_messages(list(ROUTES)) if r[0] * 1e-9 <= UNTIL_S]
+    rows += [(t_ns, "/pitch_rate", data) for t_ns, data in imu]
+    rows.sort(key=lambda r: r[0])
+    with BagWriter(out) as w:
+        for tp in src.topics:
+            if tp.name in ROUTES:
+                w.add_topic(tp.name, tp.msgtype, QosProfile())
+        w.add_topic("/pitch_rate", "sensor_msgs/msg/Imu", QosProfile())
+        for t_ns, topic, data in rows:
+            w.write_serialized(topic, t_ns, bytes(data))
+    return out
+
+
+def test_pitch_rate_imu_replay_equals_the_monitor_fed_directly(bag_with_imu, wrong_file, tmp_path):
+    """With the pitch rate from an Imu topic (mapped by its name) the replay's
+    ``~/identification`` equals a Monitor fed the same samples, value for value; the moment
+    equation is used (pitch_rate_used 1) and identifies the true C_m_alpha; the pitch_rate input
+    is counted in the summary's inputs."""
+    imu = tmp_path / "imu.yaml"
+    doc = {"/**": {"ros__parameters": {"inputs": {"pitch_rate": {
+        "enabled": True, "type": "sensor_msgs/msg/Imu"}}}}}  # fmt: skip
+    imu.write_text(yaml.safe_dump(doc))
+    files = (str(VEHICLE), str(wrong_file), str(imu))
+    cfg = config_from_parameters(load_params_files(list(files)))
+    assert cfg.pitch_rate_enabled and "pitch_rate" in cfg.used_inputs
+    routes = {**ROUTES, "/pitch_rate": "pitch_rate"}
+    monitor = Monitor(cfg)
+    expected = []
+    for m in open_bag(bag_with_imu).messages(list(routes)):
+        s = sample_from_message(routes[m.topic], m.msgtype, m.msg, ns_to_seconds(m.log_time_ns))
+        expected += monitor.push(s)
+    out = tmp_path / "out"
+    opts = ReplayOptions(
+        params_files=files,
+        remaps=(("alpha", "/truth/alpha"),),
+        output=str(out),
+        write_inputs=False,
+    )
+    summary = replay_bag(bag_with_imu, opts)
+    got = [m.msg for m in open_bag(out).messages(["/pitchstab_monitor/identification"])]
+    assert len(got) == len(expected) == summary.ticks > 300
+    i_used = IDENTIFICATION_LABELS.index("pitch_rate_used")
+    i_ok = IDENTIFICATION_LABELS.index("identifiable")
+    for a, msg in zip(expected, got, strict=True):
+        _label, data = multiarray_fields(a, "identification")
+        assert all(_same(x, y) for x, y in zip(data, msg.data.tolist(), strict=True))
+        if data[i_ok] == 1.0:
+            assert data[i_used] == 1.0
+    last = summary.identification["last"]
+    assert summary.identification["ticks_model_mismatch"] > 0
+    assert last["Cm_alpha"] == pytest.approx(-0.1, abs=max(3.0 * last["sigma_Cm_alpha"], 1e-3))

@@ -1,7 +1,7 @@
 """Corrupted CDR on every input, published raw over DDS: the node never stops, keeps publishing
 /diagnostics, and counts each payload that does not decode (``undecodable.<input>``).
 
-One ``pitchstab_monitor`` (stamped types on five inputs, Float64 on two; reliable keep-all input
+One ``pitchstab_monitor`` (stamped types on six inputs, Float64 on two; reliable keep-all input
 queues, so every payload is delivered and the counts can be compared exactly) and a probe that
 publishes bytes (rclpy publishes a ``bytes`` payload as it is): random bytes of random length,
 valid payloads cut short, valid payloads with bits flipped, and valid payloads with a length or
@@ -25,7 +25,7 @@ from node_harness import CONFIG, NodeProcess, Probe, key_values, write_params
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import FluidPressure, Temperature
+from sensor_msgs.msg import FluidPressure, Imu, Temperature
 from std_msgs.msg import Float64
 
 RCLError = _rclpy.RCLError
@@ -42,6 +42,7 @@ TYPES = {
     "temperature": ("sensor_msgs/msg/Temperature", Temperature),
     "thrust": ("geometry_msgs/msg/WrenchStamped", WrenchStamped),
     "alpha": ("std_msgs/msg/Float64", Float64),
+    "pitch_rate": ("sensor_msgs/msg/Imu", Imu),
 }
 KEEP_ALL = QoSProfile(
     history=HistoryPolicy.KEEP_ALL,
@@ -92,6 +93,7 @@ def rig(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cdr")
     flat = {f"inputs.{n}.type": t for n, (t, _) in TYPES.items()}
     flat["inputs.alpha.enabled"] = True
+    flat["inputs.pitch_rate.enabled"] = True
     for n in TYPES:
         flat[f"qos_overrides./cdr/{n}.subscription.reliability"] = "reliable"
         flat[f"qos_overrides./cdr/{n}.subscription.history"] = "keep_all"
