@@ -44,6 +44,7 @@ TYPES = {
     "alpha": ("std_msgs/msg/Float64", Float64),
     "pitch_rate": ("sensor_msgs/msg/Imu", Imu),
 }
+ADDED = ("pitch_rate",)  # inputs added after the test was written (their own random streams)
 KEEP_ALL = QoSProfile(
     history=HistoryPolicy.KEEP_ALL,
     reliability=ReliabilityPolicy.RELIABLE,
@@ -135,6 +136,8 @@ def rig(tmp_path_factory):
         )
         assert ok, f"node not discovered:\n{proc.log()}"
         rng = random.Random(SEED)
+        # the inputs added later draw from streams of their own: the others' payloads stay
+        rngs = {n: random.Random(SEED + i) if n in ADDED else rng for i, n in enumerate(TYPES)}
         print(f"corrupted CDR: seed {SEED}, {N_PER_INPUT} payloads per input")
         bad_sent: Counter = Counter()
         sent: Counter = Counter()
@@ -142,7 +145,7 @@ def rig(tmp_path_factory):
         t0 = time.monotonic()
         for i in range(N_PER_INPUT):
             for n, (_, cls) in TYPES.items():
-                data = corrupted(cls, rng)
+                data = corrupted(cls, rngs[n])
                 try:
                     pubs[n].publish(data)
                 except RCLError:
