@@ -69,23 +69,30 @@ def short_bag(tmp_path_factory) -> Path:
     return out
 
 
-def test_identification_topic_equals_the_monitor_fed_directly(short_bag, wrong_file, tmp_path):
-    cfg = config_from_parameters(load_params_files([str(VEHICLE), str(wrong_file)]))
-    assert cfg.ident_enabled and cfg.alpha_enabled
-    monitor = Monitor(cfg)
+def _direct_and_replayed(bag: Path, files: tuple[str, ...], routes: dict, out: Path):
+    """(assessments of a Monitor fed the bag's samples directly, the replay's
+    ``~/identification`` messages, the replay's summary) with the params ``files``."""
+    monitor = Monitor(config_from_parameters(load_params_files(list(files))))
     expected = []
-    for m in open_bag(short_bag).messages(list(ROUTES)):
-        s = sample_from_message(ROUTES[m.topic], m.msgtype, m.msg, ns_to_seconds(m.log_time_ns))
+    for m in open_bag(bag).messages(list(routes)):
+        s = sample_from_message(routes[m.topic], m.msgtype, m.msg, ns_to_seconds(m.log_time_ns))
         expected += monitor.push(s)
-    out = tmp_path / "out"
     opts = ReplayOptions(
-        params_files=(str(VEHICLE), str(wrong_file)),
+        params_files=files,
         remaps=(("alpha", "/truth/alpha"),),
         output=str(out),
         write_inputs=False,
     )
-    summary = replay_bag(short_bag, opts)
+    summary = replay_bag(bag, opts)
     got = [m.msg for m in open_bag(out).messages(["/pitchstab_monitor/identification"])]
+    return expected, got, summary
+
+
+def test_identification_topic_equals_the_monitor_fed_directly(short_bag, wrong_file, tmp_path):
+    cfg = config_from_parameters(load_params_files([str(VEHICLE), str(wrong_file)]))
+    assert cfg.ident_enabled and cfg.alpha_enabled
+    files = (str(VEHICLE), str(wrong_file))
+    expected, got, summary = _direct_and_replayed(short_bag, files, ROUTES, tmp_path / "out")
     assert len(got) == len(expected) == summary.ticks > 300
     for a, msg in zip(expected, got, strict=True):
         label, data = multiarray_fields(a, "identification")
@@ -141,8 +148,7 @@ def bag_with_imu(tmp_path_factory) -> Path:
 def test_pitch_rate_imu_replay_equals_the_monitor_fed_directly(bag_with_imu, wrong_file, tmp_path):
     """With the pitch rate from an Imu topic (mapped by its name) the replay's
     ``~/identification`` equals a Monitor fed the same samples, value for value; the moment
-    equation is used (pitch_rate_used 1) and identifies the true C_m_alpha; the pitch_rate input
-    is counted in the summary's inputs."""
+    equation is used (pitch_rate_used 1) and identifies the true C_m_alpha, with a mismatch."""
     imu = tmp_path / "imu.yaml"
     doc = {"/**": {"ros__parameters": {"inputs": {"pitch_rate": {
         "enabled": True, "type": "sensor_msgs/msg/Imu"}}}}}  # fmt: skip
@@ -151,20 +157,7 @@ def test_pitch_rate_imu_replay_equals_the_monitor_fed_directly(bag_with_imu, wro
     cfg = config_from_parameters(load_params_files(list(files)))
     assert cfg.pitch_rate_enabled and "pitch_rate" in cfg.used_inputs
     routes = {**ROUTES, "/pitch_rate": "pitch_rate"}
-    monitor = Monitor(cfg)
-    expected = []
-    for m in open_bag(bag_with_imu).messages(list(routes)):
-        s = sample_from_message(routes[m.topic], m.msgtype, m.msg, ns_to_seconds(m.log_time_ns))
-        expected += monitor.push(s)
-    out = tmp_path / "out"
-    opts = ReplayOptions(
-        params_files=files,
-        remaps=(("alpha", "/truth/alpha"),),
-        output=str(out),
-        write_inputs=False,
-    )
-    summary = replay_bag(bag_with_imu, opts)
-    got = [m.msg for m in open_bag(out).messages(["/pitchstab_monitor/identification"])]
+    expected, got, summary = _direct_and_replayed(bag_with_imu, files, routes, tmp_path / "out")
     assert len(got) == len(expected) == summary.ticks > 300
     i_used = IDENTIFICATION_LABELS.index("pitch_rate_used")
     i_ok = IDENTIFICATION_LABELS.index("identifiable")
