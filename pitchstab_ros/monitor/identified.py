@@ -92,7 +92,7 @@ def mismatch_of(
 class IdentificationTrack:
     """The estimator, the mismatch debounce and the identified vehicle's own level hold."""
 
-    __slots__ = ("_growth", "_hold", "_since", "identifier", "mismatch")
+    __slots__ = ("_growth", "_hold", "_id_vk", "_since", "identifier", "mismatch")
 
     def __init__(self) -> None:
         self.identifier = Identifier()
@@ -100,6 +100,7 @@ class IdentificationTrack:
         self._hold = LevelHold()
         self._since: float | None = None
         self.mismatch = False
+        self._id_vk: tuple[Identification, K.VehicleConstants, K.VehicleConstants] | None = None
 
     def assess(
         self,
@@ -138,7 +139,12 @@ class IdentificationTrack:
         y_id = _NAN
         level, reason, message, held = shown
         if ident.converged:
-            vk_id = identified_constants(vk, ident)
+            memo = self._id_vk  # the estimate is held between the estimator's updates
+            if memo is not None and memo[0] is ident and memo[1] is vk:
+                vk_id = memo[2]
+            else:
+                vk_id = identified_constants(vk, ident)
+                self._id_vk = (ident, vk, vk_id)
             x = self._conditions(vk_id, st, grid, h, tk, cfg, regime, gamma0, rho0, beta)
             y_id = x.y_crit
             lv, rs, msg, hd = self._hold.update(tk, cfg, x)  # type: ignore[arg-type]

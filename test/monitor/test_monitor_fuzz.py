@@ -47,6 +47,13 @@ CONFIGS = [
     ),
     config_from_parameters(
         {
+            "inputs.alpha.enabled": True,
+            "inputs.pitch_rate.enabled": True,
+            "identification.enabled": True,
+        }
+    ),
+    config_from_parameters(
+        {
             "flight.flight_path_angle": -0.5,
             "atmosphere.scale_height": 7200.0,
             "warnings.debounce_s": 0.0,
@@ -71,6 +78,7 @@ NOMINAL = {
     Signal.TEMPERATURE: (-90.0, 40.0),
     Signal.THRUST: (0.0, 5e5),
     Signal.ALPHA: (-0.3, 0.3),
+    Signal.PITCH_RATE: (-2.0, 2.0),
 }
 EXTREME = [math.nan, math.inf, -math.inf, 0.0, -0.0, -1.0, 1e30, -1e30, 5e-324, 1e-300, 2.0e4,
            1.0e6, -1.0e3, 3.0, 2.0e5, 1e8, math.pi, -273.15]  # fmt: skip

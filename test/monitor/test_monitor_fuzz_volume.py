@@ -104,6 +104,7 @@ NOMINAL = {
     "temperature": (-90.0, 40.0),
     "thrust": (0.0, 5e5),
     "alpha": (-0.3, 0.3),
+    "pitch_rate": (-2.0, 2.0),
 }
 ODD_VALUES = np.array([
     math.nan, math.inf, -math.inf, 0.0, -0.0, -1.0, -1e-300, 1e30, -1e30, 1e308, -1e308,
@@ -644,6 +645,7 @@ def _messages(msgtype: str, x: float, y: float, z: float, stamp: tuple[int, int]
         ),
         "sensor_msgs/msg/FluidPressure": _ns(header=h, fluid_pressure=x, variance=y),
         "sensor_msgs/msg/Temperature": _ns(header=h, temperature=x, variance=y),
+        "sensor_msgs/msg/Imu": _ns(header=h, angular_velocity=_vec(y, -x, z)),  # q = -ω_y
     }[msgtype]
 
 
