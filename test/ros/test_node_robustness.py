@@ -7,8 +7,9 @@ Two ``pitchstab_monitor`` processes (namespaces /fa and /fb, wall clock) and a p
 node   inputs
 =====  ============================================================================================
 fa     TwistStamped velocity, PointStamped altitude, Float64 density, WrenchStamped thrust,
-       FluidPressure + Temperature (not used: atmosphere.source density), Float64 alpha (not used)
-fb     all seven as std_msgs/Float64 (stamped on arrival), atmosphere.source pressure_temperature,
+       FluidPressure + Temperature (not used: atmosphere.source density), Float64 alpha and
+       pitch_rate (not used)
+fb     all eight as std_msgs/Float64 (stamped on arrival), atmosphere.source pressure_temperature,
        alpha enabled (density not used)
 =====  ============================================================================================
 
@@ -103,6 +104,7 @@ NODES: dict[str, dict[str, Any]] = {
             "temperature": "sensor_msgs/msg/Temperature",
             "thrust": "geometry_msgs/msg/WrenchStamped",
             "alpha": F64,
+            "pitch_rate": F64,
         },
         "params": {},
         "lossless": True,  # reliable keep-all inputs: every message delivered, counts exact
@@ -133,7 +135,7 @@ WRONG = {
 ODD = [math.nan, math.inf, -math.inf, 0.0, -0.0, -1.0, -1e308, 1e308, 5e-324, 1e30, -1e30,
        1e12, -1e12, 2.1e4, 1.1e6, -2e3, 3.5, 2.5e5, -250.0, 2500.0, 4.0, -4.0]  # fmt: skip
 VALID = {"velocity": 250.0, "altitude": 5000.0, "density": 0.6, "pressure": 54000.0,
-         "temperature": 15.0, "thrust": 1000.0, "alpha": 0.01}  # fmt: skip
+         "temperature": 15.0, "thrust": 1000.0, "alpha": 0.01, "pitch_rate": 0.0}  # fmt: skip
 
 
 def _stamps(now_s: float) -> list[Time]:
@@ -766,7 +768,7 @@ def _publish_flight(rig: Rig, seconds: float) -> float:
     fb_values = {
         "velocity": float(c.V[0]), "altitude": float(c.y[0]), "density": float(c.rho[0]),
         "pressure": float(c.pressure[0]), "temperature": TEMPERATURE_C,
-        "thrust": float(c.T[0]), "alpha": 0.01,
+        "thrust": float(c.T[0]), "alpha": 0.01, "pitch_rate": 0.0,
     }  # fmt: skip
     fb_msgs = {n: Float64(data=v) for n, v in fb_values.items()}
     rho_a = float(accel.truth(0.0).rho[0])
