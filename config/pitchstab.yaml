@@ -153,6 +153,14 @@
         # message type of the temperature input (fixed at start-up); one of
         # sensor_msgs/msg/Temperature, std_msgs/msg/Float64
         type: "sensor_msgs/msg/Temperature"
+      pitch_rate:
+        # use the measured pitch rate q (rad/s, positive nose up) in the in-flight identification
+        # (its moment equation, Eq 3); ticks wait for it, but a silent pitch_rate never makes the
+        # level STALE
+        enabled: false
+        # message type of the pitch_rate input (fixed at start-up); one of std_msgs/msg/Float64,
+        # sensor_msgs/msg/Imu
+        type: "std_msgs/msg/Float64"
     regime:
       # coasting when thrust/drag is below this (left above it times regime.hysteresis)
       coasting_thrust_ratio: 0.05
@@ -169,14 +177,14 @@
       # inputs.alpha.enabled), check the vehicle file against them (WARN model_mismatch) and
       # forecast with the identified vehicle too once converged
       enabled: false
-      # weight a regression row keeps per pitch cycle of age (exponential forgetting; memory 1/(-ln
-      # f) cycles), in (0, 1)
+      # weight the data keep per pitch cycle of age (exponential forgetting; memory 1/(-ln f)
+      # cycles), in (0, 1)
       forgetting_factor: 0.8
       # model_mismatch when the identified frequency or damping is more than this many of its bounds
       # (1 sigma with the linear theory's error floor) from the vehicle file's (> 0)
       k_sigma: 3.0
       # the mismatch must hold (and clear) for this long before it is set (reset), s (>= 0)
       debounce_s: 0.5
-      # identify nothing below this excitation: RMS of alpha about its mean over the latest window /
-      # the alpha noise (estimated from its second differences) (> 0)
+      # identify nothing below this excitation: RMS of alpha about its mean over the memory / the
+      # alpha noise (estimated from its third differences) (> 0)
       min_excitation: 4.0
