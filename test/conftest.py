@@ -36,8 +36,12 @@ os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="pitchstab_roslog_"
 
 
 def pytest_collection_modifyitems(session, config, items) -> None:
-    """The files with a test marked ``slow`` first, each file's tests kept together and in
-    order: the workers (``--dist loadfile``) take whole files in this order, so the long ones
-    start early and no worker is left alone with one at the end."""
-    slow = {item.path for item in items if item.get_closest_marker("slow")}
-    items.sort(key=lambda item: item.path not in slow)  # stable: the slow files first
+    """Files in order of cost, each file's tests kept together and in order: the workers
+    (``--dist loadfile``) take whole files in this order, so the long ones start early and no
+    worker is left alone with one at the end. A file's cost is the largest ``slow(seconds)``
+    of its tests (``slow`` alone: 10 s), 0 without one."""
+    cost: dict = {}
+    for item in items:
+        for m in item.iter_markers("slow"):
+            cost[item.path] = max(cost.get(item.path, 0.0), float(m.args[0] if m.args else 10.0))
+    items.sort(key=lambda item: -cost.get(item.path, 0.0))  # stable within a cost

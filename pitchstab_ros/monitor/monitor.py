@@ -514,13 +514,10 @@ class Monitor:
         )
         extra = NO_IDENTIFICATION
         if cfg.ident_enabled and cfg.alpha_enabled:
-            ch = self._channels["alpha"]
             frame = (regime, gamma0, rho0, beta, wn)
-            q = self._channels["pitch_rate"] if cfg.pitch_rate_enabled else None
-            (level, reason, message, held), extra = self._ident.assess(
-                tk, cfg, (ch.tb[: ch.n], ch.xb[: ch.n]), vk, st, self._grid, self._h, frame,
-                (level, reason, message, held), None if q is None else (q.tb[: q.n], q.xb[: q.n]),
-            )  # fmt: skip
+            (level, reason, message, held), extra = self._identify(
+                tk, st, frame, (level, reason, message, held)
+            )
         return _assessment(
             {
                 **_ASSESSMENT_DEFAULTS,
@@ -569,3 +566,13 @@ class Monitor:
                 "time_to_critical_low_s": band[2],
             }
         )
+
+    def _identify(self, tk: float, st: State, frame: tuple, verdict: tuple) -> tuple:
+        """The identification's verdict (the more severe of the file's and the identified
+        vehicle's) and its Assessment fields (monitor/identified.py), from the α (and q) data."""
+        ch = self._channels["alpha"]
+        q = self._channels["pitch_rate"] if self.config.pitch_rate_enabled else None
+        return self._ident.assess(
+            tk, self.config, (ch.tb[: ch.n], ch.xb[: ch.n]), self._vk, st, self._grid, self._h,
+            frame, verdict, None if q is None else (q.tb[: q.n], q.xb[: q.n]),
+        )  # fmt: skip

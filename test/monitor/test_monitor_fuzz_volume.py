@@ -64,7 +64,7 @@ from pitchstab_ros.monitor import (
 from pitchstab_ros.monitor.monitor import MAX_STAMP_S
 from pitchstab_ros.paths import vehicle_file
 
-pytestmark = pytest.mark.slow  # more than a few seconds: scheduled first (conftest)
+pytestmark = pytest.mark.slow(40)  # seconds on a quiet machine: the scheduling order (conftest)
 
 SEED = int(os.environ.get("PITCHSTAB_FUZZ_SEED", random.SystemRandom().randrange(2**31)))
 print(f"pitchstab monitor volume fuzz seed: {SEED} (PITCHSTAB_FUZZ_SEED={SEED} to repeat)")

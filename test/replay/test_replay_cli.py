@@ -29,7 +29,7 @@ from pitchstab_ros.monitor import (
 from pitchstab_ros.replay import ReplayOptions, ns_to_seconds, replay_bag
 from pitchstab_ros.replay.cli import main
 
-pytestmark = pytest.mark.slow  # more than a few seconds: scheduled first (conftest)
+pytestmark = pytest.mark.slow  # more than a few seconds: scheduled early (conftest)
 
 # docs/interface.md "Outputs": topic -> (type, reliability, durability, depth)
 CONTRACT_OUTPUTS = {

@@ -27,7 +27,7 @@ import fuzz_replay
 from pitchstab_ros.bag import open_bag
 from pitchstab_ros.replay import ReplayOptions, replay_bag
 
-pytestmark = pytest.mark.slow  # more than a few seconds: scheduled first (conftest)
+pytestmark = pytest.mark.slow(50)  # seconds on a quiet machine: the scheduling order (conftest)
 
 DEFAULT_SEED = 20261217
 SUBPROCESS_CASES = 3

@@ -43,7 +43,7 @@ from pitchstab_ros.physics import R_AIR
 from pitchstab_ros.replay import ReplayOptions, replay_bag
 from pitchstab_ros.ros.convert import import_message
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow(40)]
 
 BAG = paths.share_dir() / "bags" / "reentry_probe"
 VEHICLE = paths.vehicle_file("reentry_probe")

@@ -37,7 +37,7 @@ from trajectory_msgs.msg import JointTrajectory
 from pitchstab_ros import physics
 from pitchstab_ros.ros.qos import INPUT_QOS
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow(100), pytest.mark.timeout(240)]
 
 VEHICLE = CONFIG / "vehicles" / "finned_missile.yaml"
 INPUTS = ("pressure", "temperature", "altitude", "velocity")

@@ -75,7 +75,7 @@ from pitchstab_ros.monitor import (
 )
 from pitchstab_ros.ros.qos import INPUT_QOS
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(300)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow(45), pytest.mark.timeout(300)]
 
 N_PER_INPUT = 10_000
 CHUNK = 250  # rounds between drains of the probe's executor

@@ -201,7 +201,7 @@ def _field(pattern: str, text: str) -> re.Match[str]:
 
 
 @pytest.mark.ros
-@pytest.mark.slow
+@pytest.mark.slow(40)
 def test_demo_runs_the_loop_over_dds_and_reports_the_warnings_and_the_onset(tmp_path):
     out_dir = tmp_path / "out"
     # reentry_probe (the default) at 5x: the simulator's step-rate cap makes it ~20 s of wall.

@@ -39,7 +39,7 @@ from pitchstab_ros.sim.validate_band import (
     true_vehicle,
 )
 
-pytestmark = pytest.mark.slow  # more than a few seconds: scheduled first (conftest)
+pytestmark = pytest.mark.slow  # more than a few seconds: scheduled early (conftest)
 
 DESCENT_SEEDS = range(8)
 ASCENT_SEEDS = range(14)

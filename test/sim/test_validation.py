@@ -19,7 +19,7 @@ import pytest
 from pitchstab_ros.sim.scenario import load_scenario, scenario_names
 from pitchstab_ros.sim.validate import ValidationResult, main, validate_scenario
 
-pytestmark = pytest.mark.slow  # more than a few seconds: scheduled first (conftest)
+pytestmark = pytest.mark.slow  # more than a few seconds: scheduled early (conftest)
 
 # What each shipped scenario is for (issue 4). A new scenario must be put in one of these.
 DESCENT = "reentry_probe"  # through the envelope-growth altitude (§5, Sonin root X*)
