@@ -150,7 +150,8 @@ lead: t_truth - first WARN. ERR+: ticks from the first assessed tick (after warm
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m pitchstab_ros.sim.validate [SCENARIO ...] [--seeds N ...]``: the table;
-    ``--band N``: the tolerance band's coverage (:mod:`.validate_band`)."""
+    ``--band N``: the tolerance band's coverage (:mod:`.validate_band`); ``--identification N``:
+    the in-flight identification's table (:mod:`.validate_identification`)."""
     p = argparse.ArgumentParser(
         prog="python -m pitchstab_ros.sim.validate",
         description="Fly each scenario, run the monitor on its noisy sensors, score it against "
@@ -188,7 +189,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="with --band: fly with g = 0 (the straight path of the coasting theory)",
     )
+    p.add_argument(
+        "--identification",
+        type=int,
+        default=None,
+        metavar="N",
+        help="validate the in-flight identification instead: N seeds of every scenario with "
+        "right and wrong vehicle files, with and without a measured pitch rate (the table of "
+        "python -m pitchstab_ros.sim.validate_identification, which has more options)",
+    )
     args = p.parse_args(argv)
+    if args.identification is not None:
+        if args.identification < 1:
+            p.error(f"--identification wants a number of seeds >= 1, got {args.identification}")
+        from .validate_identification import main as identification_main  # imports this module
+
+        return identification_main([*args.scenarios, "--seeds", str(args.identification)])
     overrides: dict[str, Any] = {}
     for item in args.param:
         key, sep, text = item.partition("=")

@@ -210,3 +210,17 @@ def test_main_prints_the_table(capsys):
     assert UNSTABLE in out
     assert "diverges" in out
     assert "statically_unstable" in out
+
+
+def test_main_prints_the_identification_table(capsys):
+    """``--identification N``: the identification's table of validate_identification, for the
+    scenarios given (every wrong file caught on constant_speed, the right one not)."""
+    assert main(["constant_speed", "--identification", "1"]) == 0
+    rows = [ln.split() for ln in capsys.readouterr().out.splitlines()]
+    table = {" ".join(r[1:3]): r for r in rows if r and r[0] == "constant_speed"}
+    assert {"Cm_q x0.3", "Cm_q x3", "Cm_alpha x1.3", "Cm_alpha x0.7"} <= set(table), table
+    for case in ("Cm_q x0.3", "Cm_alpha x1.3"):
+        assert table[case][4] == "1/1", table[case]  # mismatch raised on the one seed
+    with pytest.raises(SystemExit) as e:
+        main(["--identification", "0"])
+    assert e.value.code == 2
