@@ -47,6 +47,7 @@ from pitchstab_ros.monitor.cdr_inputs import CDR_LE, F64_CDR, cdr_sample
 from pitchstab_ros.text import first_line
 
 from .errors import ReplayError
+from .interrupt import DeferredSigint
 from .mapping import InputBinding, bind_inputs
 from .outputs import NodeOutputs, OutputFieldError
 from .summary import Summary, Trace, summarize
@@ -352,10 +353,11 @@ class _Replay:
         if ticks:
             self.emit(ticks, t_ns, t_s)
 
-    def run(self, progress: _Progress) -> None:
-        """Read every message, in log-time order, into the monitor."""
+    def run(self, progress: _Progress, stop: DeferredSigint) -> None:
+        """Read every message, in log-time order, into the monitor; until ``stop.hit`` (a
+        Ctrl-C, seen between two messages)."""
         try:
-            self._loop(progress)
+            self._loop(progress, stop)
         except KeyboardInterrupt:
             self.interrupted = True
         except OutputFieldError as exc:
@@ -363,13 +365,15 @@ class _Replay:
         finally:
             progress.close()
 
-    def _loop(self, progress: _Progress) -> None:
+    def _loop(self, progress: _Progress, stop: DeferredSigint) -> None:
         route, push, on_clock, emit = self.route, self.push, self.on_clock, self.emit
         push_value, keep = self.monitor.push_value, self.keep_inputs
         unpack_f64, f64_size = F64_CDR.unpack, F64_CDR.size
         now_ns, now, n_read = -1, math.nan, 0
         try:
             for t_ns, topic, data in self.source.raw_messages(self.read_topics):
+                if stop.hit:  # Ctrl-C: stop between two messages (replay/interrupt.py)
+                    raise KeyboardInterrupt
                 if t_ns != now_ns:
                     # the clock moves on: every message of the last log time has been pushed
                     if n_read:
@@ -465,13 +469,14 @@ class _Replay:
 def _run(replay: _Replay, options: ReplayOptions, summary: Summary, started: float) -> Summary:
     """Run ``replay``, finish its output bag and report; the summary."""
     total = sum(max(replay.source.topic(t).message_count, 0) for t in replay.read_topics)
-    replay.run(_Progress(replay.source, total, options.progress))
-    writer = replay.writer
-    if writer is not None:
-        try:
-            summary.output = str(writer.close())
-        except BagError as exc:
-            raise ReplayError(str(exc)) from None
+    with DeferredSigint() as stop:  # a Ctrl-C ends the loop between messages, not mid-write
+        replay.run(_Progress(replay.source, total, options.progress), stop)
+        writer = replay.writer
+        if writer is not None:
+            try:
+                summary.output = str(writer.close())
+            except BagError as exc:
+                raise ReplayError(str(exc)) from None
     if replay.output_error is not None:
         raise ReplayError(_output_error_line(replay, summary))
     replay.summarize(summary)

@@ -50,6 +50,7 @@ from pitchstab_ros.monitor.truth import TRUTH_EVENTS
 from .scenario import scenario_names
 from .validate_band import band_main
 from .validate_flight import TRUTH_RATE_HZ, ValidationResult, monitor_config_for, validate_scenario
+from .validate_identification import main as identification_main
 
 __all__ = [
     "TRUTH_EVENTS",
@@ -202,8 +203,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.identification is not None:
         if args.identification < 1:
             p.error(f"--identification wants a number of seeds >= 1, got {args.identification}")
-        from .validate_identification import main as identification_main  # imports this module
-
         return identification_main([*args.scenarios, "--seeds", str(args.identification)])
     overrides: dict[str, Any] = {}
     for item in args.param:

@@ -37,7 +37,7 @@ from pitchstab_ros.monitor.truth import classify_truth
 from .scenario import Scenario, load_scenario, scenario_names
 from .sensors import SensorSpec, monitor_samples, sample_sensors
 from .trajectory import Trajectory
-from .validate import TRUTH_RATE_HZ, monitor_config_for
+from .validate_flight import TRUTH_RATE_HZ, monitor_config_for
 
 __all__ = [
     "ALPHA_NOISE_RAD",

@@ -11,9 +11,12 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from replay_helpers import REPO, VEHICLE, write_float64_bag
 
 from pitchstab_ros.bag import open_bag
+from pitchstab_ros.bag._mcap import McapFileWriter
+from pitchstab_ros.replay import ReplayOptions, replay_bag
 
 
 @pytest.fixture(scope="module")
@@ -87,3 +90,44 @@ def test_sigkill_leaves_only_the_partial_directory(long_bag: Path, tmp_path: Pat
     assert not out.exists()
     partial = out.with_name("out.partial")
     assert partial.is_dir() and not (partial / "metadata.yaml").exists()
+
+
+def test_a_sigint_during_a_chunk_flush_finishes_a_consistent_bag(
+    long_bag: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The SIGINT lands while the output writer finishes its first chunk: the chunk written and
+    its messages counted, its buffer not yet cleared (near where the test above once caught it,
+    under load: the bag finished with a metadata.yaml counting the messages twice). The writer
+    sends it itself, at that point, so the case is the same every run: the replay stops at the
+    next message, and the bag holds each message it read once, its metadata counting what the
+    MCAP file holds."""
+    real_new_chunk = McapFileWriter._new_chunk
+    sent = []
+
+    def new_chunk(self: McapFileWriter) -> None:
+        if self._n_chunks == 1 and not sent:  # the end of the first chunk's flush
+            sent.append(True)
+            signal.raise_signal(signal.SIGINT)
+        real_new_chunk(self)
+
+    monkeypatch.setattr(McapFileWriter, "_new_chunk", new_chunk)
+    out = tmp_path / "out"
+    options = ReplayOptions(params_files=(str(VEHICLE),), output=str(out), progress=False)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)  # as under a terminal
+    try:
+        summary = replay_bag(long_bag, options)
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert sent, "the writer never finished a chunk"
+    assert summary.interrupted
+    res = open_bag(out)
+    assert res.damage == []
+    inputs = [t.name for t in open_bag(long_bag).topics]
+    assert sum(res.topic(t).message_count for t in inputs) == summary.messages_read
+    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]
+    }
+    for name, n in counts.items():
+        assert n == res.topic(name).message_count, (name, n)
+    assert meta["message_count"] == sum(counts.values())
