@@ -203,6 +203,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.identification is not None:
         if args.identification < 1:
             p.error(f"--identification wants a number of seeds >= 1, got {args.identification}")
+        if args.param or args.seeds or args.band is not None or args.no_gravity:
+            p.error(
+                "--identification takes only scenario names (more options: python -m "
+                "pitchstab_ros.sim.validate_identification --help)"
+            )
         return identification_main([*args.scenarios, "--seeds", str(args.identification)])
     overrides: dict[str, Any] = {}
     for item in args.param:

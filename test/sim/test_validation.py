@@ -224,3 +224,6 @@ def test_main_prints_the_identification_table(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--identification", "0"])
     assert e.value.code == 2
+    with pytest.raises(SystemExit) as e:  # options it would ignore are refused, not dropped
+        main(["--identification", "1", "--param", "warnings.hold_s=0.0"])
+    assert e.value.code == 2
