@@ -213,6 +213,13 @@ class McapFileWriter:
         )
 
     def _flush_chunk(self) -> None:
+        """Write the buffered chunk, its message indexes, and remember its chunk index entry.
+
+        Everything is built first and written with one write, and only then are the counts
+        taken and the buffer cleared: an exception raised while the chunk is built (a
+        KeyboardInterrupt landing in the compression) leaves the writer as it was, the chunk
+        still buffered and written once at :meth:`finish`.
+        """
         buf = self._buf
         if not buf:
             return
@@ -225,54 +232,56 @@ class McapFileWriter:
             payload = lz4.frame.compress(records)
         else:
             payload = records
-        n_in_chunk = 0
-        for cid, flat in self._index.items():
-            n_in_chunk += len(flat) // 2
-            self._channel_counts[cid] += len(flat) // 2
-        self._count += n_in_chunk
-        self._t_min = min(self._t_min, self._c_min)
-        self._t_max = max(self._t_max, self._c_max)
+        c_min, c_max = self._c_min, self._c_max
         head = (
-            U64.pack(self._c_min)
-            + U64.pack(self._c_max)
+            U64.pack(c_min)
+            + U64.pack(c_max)
             + U64.pack(len(records))
             + U32.pack(crc)
             + _str(self._compression)
             + U64.pack(len(payload))
         )
         chunk_start = self._pos
-        self._write(RECORD.pack(OP_CHUNK, len(head) + len(payload)))
-        self._write(head)
-        self._write(payload)
-        chunk_len = self._pos - chunk_start
+        parts = [RECORD.pack(OP_CHUNK, len(head) + len(payload)), head, payload]
+        chunk_len = RECORD.size + len(head) + len(payload)
+        pos = index_start = chunk_start + chunk_len
         offsets = []
-        index_start = self._pos
+        counts = []
         for cid in sorted(self._index):
             flat = self._index[cid]
             if not flat:
                 continue
+            counts.append((cid, len(flat) // 2))
             entries = struct.pack(f"<{len(flat)}Q", *flat)
-            offsets.append((cid, self._pos))
-            self._write(_record(OP_MESSAGE_INDEX, U16.pack(cid) + _bytes(entries)))
-        index_len = self._pos - index_start
+            rec = _record(OP_MESSAGE_INDEX, U16.pack(cid) + _bytes(entries))
+            offsets.append((cid, pos))
+            parts.append(rec)
+            pos += len(rec)
+        index_len = pos - index_start
         off_map = b"".join(U16.pack(c) + U64.pack(o) for c, o in offsets)
-        self._chunk_indexes.append(
-            _record(
-                OP_CHUNK_INDEX,
-                U64.pack(self._c_min)
-                + U64.pack(self._c_max)
-                + U64.pack(chunk_start)
-                + U64.pack(chunk_len)
-                + U32.pack(len(off_map))
-                + off_map
-                + U64.pack(index_len)
-                + _str(self._compression)
-                + U64.pack(len(payload))
-                + U64.pack(len(records)),
-            )
+        chunk_index = _record(
+            OP_CHUNK_INDEX,
+            U64.pack(c_min)
+            + U64.pack(c_max)
+            + U64.pack(chunk_start)
+            + U64.pack(chunk_len)
+            + U32.pack(len(off_map))
+            + off_map
+            + U64.pack(index_len)
+            + _str(self._compression)
+            + U64.pack(len(payload))
+            + U64.pack(len(records)),
         )
-        self._n_chunks += 1
+        # The state changes: one write, then the counts and a cleared buffer.
+        self._write(b"".join(parts))
         self._new_chunk()
+        self._chunk_indexes.append(chunk_index)
+        self._n_chunks += 1
+        for cid, n in counts:
+            self._channel_counts[cid] += n
+            self._count += n
+        self._t_min = min(self._t_min, c_min)
+        self._t_max = max(self._t_max, c_max)
 
     # -- finishing ---------------------------------------------------------------------------
     def finish(self) -> None:

@@ -145,3 +145,51 @@ def test_rosbags_reads_the_bag(tmp_path: Path) -> None:
     assert sorted(got, key=lambda x: (x[1], x[0], str(x[2]))) == sorted(
         written, key=lambda x: (x[1], x[0], str(x[2]))
     )
+
+
+@pytest.mark.parametrize("where", ["compression", "message index"])
+def test_an_exception_inside_a_chunk_flush_leaves_the_writer_consistent(
+    where: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A KeyboardInterrupt raised while a chunk is being built (in its compression, or in
+    packing its message indexes) changes nothing: the chunk stays buffered, and the finished
+    file holds every message once, its statistics counting what its chunks hold."""
+    from pitchstab_ros.bag import _mcap
+
+    out = BytesIO()
+    w = _mcap.McapFileWriter(out, profile="ros2", library="test", chunk_size=400)
+    sid = w.add_schema("std_msgs/msg/Float64", "ros2msg", b"float64 data")
+    cid = w.add_channel("/a", "cdr", sid, {})
+    write = w.message_writer(cid)
+    raised = []
+
+    def interrupting(real):
+        def call(*args):  # in the third flush, once
+            if w._n_chunks == 2 and not raised:
+                raised.append(True)
+                raise KeyboardInterrupt
+            return real(*args)
+
+        return call
+
+    if where == "compression":
+        zstd = w._zstd
+        w._zstd = type("Z", (), {"compress": staticmethod(interrupting(zstd.compress))})()
+    else:
+        monkeypatch.setattr(_mcap, "_bytes", interrupting(_mcap._bytes))
+    n = 200
+    for i in range(n):
+        try:
+            write(1000 + i, struct.pack("<4xd", float(i)))
+        except KeyboardInterrupt:
+            pass  # the message was added before the flush: go on, as the replay does
+    assert raised, "no flush was interrupted"
+    w.finish()
+    out.seek(0)
+    reader = make_reader(out, validate_crcs=True)
+    got = [m.log_time for _, _, m in reader.iter_messages()]
+    assert sorted(got) == [1000 + i for i in range(n)]
+    st = reader.get_summary().statistics
+    assert st.message_count == n and st.channel_message_counts[cid] == n
+    out.seek(0)
+    assert sum(1 for _ in NonSeekingReader(out, validate_crcs=True).iter_messages()) == n

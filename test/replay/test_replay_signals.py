@@ -95,9 +95,9 @@ def test_sigkill_leaves_only_the_partial_directory(long_bag: Path, tmp_path: Pat
 def test_a_sigint_during_a_chunk_flush_finishes_a_consistent_bag(
     long_bag: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The SIGINT lands while the output writer finishes its first chunk: the chunk written and
-    its messages counted, its buffer not yet cleared (near where the test above once caught it,
-    under load: the bag finished with a metadata.yaml counting the messages twice). The writer
+    """The SIGINT lands while the output writer finishes its first chunk: the chunk written, its
+    buffer not yet cleared (near where the test above once caught it, under load: the bag
+    finished with a metadata.yaml counting the messages twice). The writer
     sends it itself, at that point, so the case is the same every run: the replay stops at the
     next message, and the bag holds each message it read once, its metadata counting what the
     MCAP file holds."""
@@ -105,7 +105,7 @@ def test_a_sigint_during_a_chunk_flush_finishes_a_consistent_bag(
     sent = []
 
     def new_chunk(self: McapFileWriter) -> None:
-        if self._n_chunks == 1 and not sent:  # the end of the first chunk's flush
+        if self._buf and not sent:  # the end of the first chunk's flush
             sent.append(True)
             signal.raise_signal(signal.SIGINT)
         real_new_chunk(self)
