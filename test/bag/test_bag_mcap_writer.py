@@ -7,6 +7,7 @@ from the MCAP specification, and rosbags' MCAP reader.
 
 from __future__ import annotations
 
+import contextlib
 import struct
 import zlib
 from io import BytesIO
@@ -179,10 +180,9 @@ def test_an_exception_inside_a_chunk_flush_leaves_the_writer_consistent(
         monkeypatch.setattr(_mcap, "_bytes", interrupting(_mcap._bytes))
     n = 200
     for i in range(n):
-        try:
+        # the message was added before the flush: go on, as the replay does
+        with contextlib.suppress(KeyboardInterrupt):
             write(1000 + i, struct.pack("<4xd", float(i)))
-        except KeyboardInterrupt:
-            pass  # the message was added before the flush: go on, as the replay does
     assert raised, "no flush was interrupted"
     w.finish()
     out.seek(0)
