@@ -57,6 +57,7 @@ from _common import (
 INPUTS4 = ("velocity", "altitude", "density", "thrust")
 LAT_INPUTS = ("pressure", "temperature", "altitude", "velocity")  # velocity last: it completes
 LAT_RATE_HZ = 1000.0
+PUBLICATION_MODE = ""  # --publication-mode: RMW_FASTRTPS_PUBLICATION_MODE of the node and relay
 
 
 # ---------------------------------------------------------------------------- common helpers
@@ -460,10 +461,14 @@ def latency(env, tmp: Path, duration: float, subject: str = "node", rate: float 
     )
     subject_rate = f"{subject}_{rate:g}hz"
     node_log = tmp / f"lat_{subject_rate}.log"
+    subject_env = dict(env)  # the node's or the relay's: its publication mode, if one is given
+    if PUBLICATION_MODE:
+        subject_env["RMW_FASTRTPS_PUBLICATION_MODE"] = PUBLICATION_MODE
     if subject == "node":
-        node = spawn(_node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params]), env, node_log)
+        cmd = _node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params])
+        node = spawn(cmd, subject_env, node_log)
     else:
-        node = spawn(_me("relay"), env, node_log)
+        node = spawn(_me("relay"), subject_env, node_log)
     rec_out = tmp / f"events_{subject_rate}.json"
     rec_log = tmp / f"receiver_{subject_rate}.log"
     rec = spawn(_me("receiver", "--out", str(rec_out)), env, rec_log)
@@ -568,7 +573,16 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="shorter runs (about 1 minute)")
     ap.add_argument("--only", choices=("throughput", "latency"), default=None)
     ap.add_argument("--runs", type=int, default=0, help="throughput runs per subscriber")
+    ap.add_argument(
+        "--publication-mode",
+        choices=("SYNCHRONOUS", "ASYNCHRONOUS"),
+        default="",
+        help="RMW_FASTRTPS_PUBLICATION_MODE of the node and the relay in the latency runs "
+        "(default: as the environment says)",
+    )
     args = ap.parse_args()
+    global PUBLICATION_MODE  # noqa: PLW0603 - a run-wide setting of the latency part
+    PUBLICATION_MODE = args.publication_mode
     if args.role != "main":
         {
             "blast": role_blast,

@@ -1,0 +1,278 @@
+"""Where the node's tick callback spends its time: the callback of the real node, in this
+process, fed the CDR of 4 stamped inputs, its outputs sent over DDS to a receiver process.
+
+    ./run shell python bench/bench_node_callback.py [--seconds S] [--repeat N]
+
+The node is :class:`pitchstab_ros.ros.node.PitchstabMonitor` built from the shipped configuration,
+the finned missile and the latency flight of ``bench_node.py`` (TwistStamped velocity,
+PointStamped altitude, FluidPressure, Temperature; pressure/temperature atmosphere, 0.05 s
+filter, no debounce; the speed alternates hold/decelerate/hold/accelerate every 0.1 s so the
+level changes ~10 times a second). Its raw input callbacks are called directly with the bytes
+rclpy would hand them (serialized once, beforehand), so the input side of DDS is left out and
+nothing else competes inside the process; the outputs go through rclpy's publishers to a matched
+receiver process, as in flight. For every callback that completes a tick it records the thread
+CPU time and the wall time of the whole callback, and the CPU time of its parts: the monitor's
+push (the tick: fits, coefficients, forecast, envelope, level), the encoders (CDR of every
+output), rclpy's ``publish`` of those bytes. ``np.exp`` of 200 points is timed in the same run
+as the machine's speed at that moment. Target (issue 10 point 2): callback median <= 0.3 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import CONFIG, LAT_Y, TEMPERATURE_C, bench_env, lat_speed, pct
+
+SHAPES = ((100.0, 10.0), (100.0, 50.0), (1000.0, 50.0))  # (rate per input Hz, ticks Hz)
+INPUTS = ("pressure", "temperature", "altitude", "velocity")  # velocity last: it completes
+
+
+def _params(tmp: Path, tick_hz: float) -> Path:
+    p = tmp / f"callback_{tick_hz:g}.yaml"
+    p.write_text(
+        "/**:\n  ros__parameters:\n"
+        "    atmosphere: {source: pressure_temperature, scale_height: 7000.0}\n"
+        f"    forecast: {{rate_hz: {tick_hz:.1f}}}\n"
+        "    warnings: {debounce_s: 0.0}\n"
+        "    inputs:\n      filter_window_s: 0.05\n"
+        "      thrust: {required: false}\n"
+        "      velocity: {type: geometry_msgs/msg/TwistStamped}\n"
+        "      altitude: {type: geometry_msgs/msg/PointStamped}\n"
+    )
+    return p
+
+
+def _flight(rate: float, seconds: float) -> list[tuple[str, bytes]]:
+    """The CDR of every input message of the flight, in publishing order (stamps from now)."""
+    from geometry_msgs.msg import PointStamped, TwistStamped
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import FluidPressure, Temperature
+
+    from pitchstab_ros import physics
+
+    msgs = {
+        "velocity": TwistStamped(),
+        "altitude": PointStamped(),
+        "pressure": FluidPressure(),
+        "temperature": Temperature(),
+    }
+    rho = 1.225 * math.exp(-LAT_Y / 7000.0)
+    msgs["altitude"].point.z = LAT_Y
+    msgs["pressure"].fluid_pressure = rho * physics.R_AIR * (TEMPERATURE_C + 273.15)
+    msgs["temperature"].temperature = TEMPERATURE_C
+    period_ns = round(1e9 / rate)
+    t0_ns = (time.time_ns() // period_ns + 1) * period_ns
+    out = []
+    for i in range(int(seconds * rate)):
+        sec, nsec = divmod(t0_ns + i * period_ns, 1_000_000_000)
+        msgs["velocity"].twist.linear.x = lat_speed(i / rate)
+        for name in INPUTS:
+            m = msgs[name]
+            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+            out.append((name, serialize_message(m)))
+    return out
+
+
+class _Timed:
+    """Calls ``fn`` and adds its thread CPU time (ns) to ``self.ns``."""
+
+    def __init__(self, fn) -> None:
+        self.fn, self.ns = fn, 0
+        self.samples: list = []  # the first argument of every call
+
+    def __call__(self, *a, **k):
+        self.samples.append(a[0])
+        c0 = time.thread_time_ns()
+        try:
+            return self.fn(*a, **k)
+        finally:
+            self.ns += time.thread_time_ns() - c0
+
+
+def _receiver(env: dict[str, str], log: Path) -> subprocess.Popen:
+    """A process subscribed to every output of the node (raw: it only counts)."""
+    code = (
+        "import rclpy, sys\n"
+        "from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy\n"
+        "from diagnostic_msgs.msg import DiagnosticStatus\n"
+        "from std_msgs.msg import Float64MultiArray\n"
+        "from trajectory_msgs.msg import JointTrajectory\n"
+        "from pitchstab_ros.ros.node import spin_until_shutdown\n"
+        "rclpy.init(); n = rclpy.create_node('bench_callback_receiver')\n"
+        "rel = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)\n"
+        "lat = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,"
+        " durability=DurabilityPolicy.TRANSIENT_LOCAL)\n"
+        "cb = lambda m: None\n"
+        "n.create_subscription(DiagnosticStatus, '/pitchstab_monitor/warning', cb, lat, raw=True)\n"
+        "for t in ('coefficients', 'forecast', 'identification'):\n"
+        "    topic = '/pitchstab_monitor/' + t\n"
+        "    n.create_subscription(Float64MultiArray, topic, cb, rel, raw=True)\n"
+        "n.create_subscription(JointTrajectory, '/pitchstab_monitor/envelope', cb, rel, raw=True)\n"
+        "print('READY', flush=True)\n"
+        "ex = rclpy.executors.SingleThreadedExecutor(); ex.add_node(n)\n"
+        "try:\n    spin_until_shutdown(ex)\n"
+        "except BaseException:\n    pass\n"
+    )
+    f = open(log, "w")  # noqa: SIM115 - the child owns it
+    return subprocess.Popen([sys.executable, "-c", code], env=env, stdout=f, stderr=f)
+
+
+def run_shape(rate: float, tick_hz: float, seconds: float, tmp: Path) -> dict[str, np.ndarray]:
+    """The tick callbacks of one flight shape, timed (µs per tick-completing callback)."""
+    import rclpy
+
+    from pitchstab_ros.ros.node import PitchstabMonitor
+
+    args = ["--ros-args"]
+    for f in (CONFIG / "pitchstab.yaml", CONFIG / "vehicles" / "finned_missile.yaml"):
+        args += ["--params-file", str(f)]
+    args += ["--params-file", str(_params(tmp, tick_hz))]
+    ctx = rclpy.Context()
+    rclpy.init(args=args, context=ctx)
+    node = PitchstabMonitor(context=ctx)
+    try:
+        deadline = time.monotonic() + 60
+        pubs = [node._pub_coefficients, node._pub_forecast, node._pub_envelope]
+        while any(p.get_subscription_count() < 1 for p in pubs):
+            if time.monotonic() > deadline:
+                raise SystemExit("no receiver matched the node's outputs")
+            time.sleep(0.05)
+        callbacks = {s.topic_name.rsplit("/", 1)[-1]: s.callback for s in node.subscriptions}
+        push = node._monitor.push = _Timed(node._monitor.push)
+        enc = node._encoder
+        encoders = [
+            _Timed(getattr(enc, k)) for k in ("status", "coefficients", "forecast", "envelope")
+        ]
+        enc.status, enc.coefficients, enc.forecast, enc.envelope = encoders
+        publishers = [
+            node._pub_warning,
+            node._pub_coefficients,
+            node._pub_forecast,
+            node._pub_envelope,
+            node._pub_identification,
+        ]
+        timed_pubs = [_Timed(p.publish) for p in publishers]
+        for p, t in zip(publishers, timed_pubs, strict=True):
+            p.publish = t
+        flight = _flight(rate, seconds)
+        rows = []
+        for name, data in flight:
+            ticks0 = node._ticks
+            parts0 = (push.ns, sum(e.ns for e in encoders), sum(t.ns for t in timed_pubs))
+            c0, w0 = time.thread_time_ns(), time.perf_counter_ns()
+            callbacks[name](data)
+            c1, w1 = time.thread_time_ns(), time.perf_counter_ns()
+            if node._ticks == ticks0 + 1:
+                parts1 = (push.ns, sum(e.ns for e in encoders), sum(t.ns for t in timed_pubs))
+                rows.append(
+                    (c1 - c0, w1 - w0, *(b - a for a, b in zip(parts0, parts1, strict=True)))
+                )
+        a = np.array(rows, dtype=float) / 1e3
+        out = dict(zip(("cpu", "wall", "tick", "encode", "publish"), a.T, strict=True))
+        out["bare"] = _bare_ticks(node._config, push.samples)
+        out["per_topic"] = {  # mean CPU µs of each publish a tick
+            k: t.ns / max(len(rows), 1) / 1e3
+            for k, t in zip(
+                ("warning", "coefficients", "forecast", "envelope", "identification"),
+                timed_pubs,
+                strict=True,
+            )
+        }
+        return out
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def _bare_ticks(config, samples) -> np.ndarray:
+    """CPU µs of the ticks of the same samples through a Monitor of the same configuration, in
+    a tight loop with nothing else between (the tick as bench_monitor.py times it)."""
+    from pitchstab_ros.monitor import Monitor
+
+    m = Monitor(config)
+    ticks = []
+    for sample in samples:
+        c0 = time.thread_time_ns()
+        out = m.push(sample)
+        c1 = time.thread_time_ns()
+        if out:
+            ticks.append(c1 - c0)
+    return np.array(ticks, dtype=float) / 1e3
+
+
+def exp_us(repeat: int = 2000) -> float:
+    """Median CPU time of np.exp on 200 points (µs): the machine's speed now."""
+    x = np.linspace(0.0, 1.0, 200)
+    out = []
+    for _ in range(repeat):
+        c0 = time.thread_time_ns()
+        np.exp(x)
+        out.append(time.thread_time_ns() - c0)
+    return float(np.median(out)) / 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=8.0, help="flight seconds per shape")
+    ap.add_argument("--repeat", type=int, default=1)
+    args = ap.parse_args()
+    env = bench_env(160, "pitchstab_bench_callback_")
+    os.environ.update(env)
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        rec = _receiver(env, tmp / "receiver.log")
+        try:
+            deadline = time.monotonic() + 60
+            while "READY" not in (tmp / "receiver.log").read_text():
+                if rec.poll() is not None or time.monotonic() > deadline:
+                    raise SystemExit((tmp / "receiver.log").read_text()[-2000:])
+                time.sleep(0.05)
+            mode = os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", "") or "default"
+            print(
+                f"np.exp(200 points): {exp_us():.2f} µs CPU (the machine's speed now); "
+                f"RMW_FASTRTPS_PUBLICATION_MODE {mode}"
+            )
+            print(
+                "| inputs | ticks | callback CPU median (p99) | wall median (p99) "
+                "| monitor tick | same ticks, bare Monitor | encoders | rclpy publish | rest |"
+            )
+            print("|---|---|---|---|---|---|---|---|---|")
+            per_topic = []
+            for rate, tick_hz in SHAPES:
+                for _ in range(args.repeat):
+                    r = run_shape(rate, tick_hz, args.seconds, tmp)
+                    med = {k: float(np.median(r[k])) for k in ("cpu", "wall", "tick", "bare")}
+                    med.update({k: float(np.median(r[k])) for k in ("encode", "publish")})
+                    rest = med["cpu"] - med["tick"] - med["encode"] - med["publish"]
+                    print(
+                        f"| 4 × {rate:g} Hz stamped | {tick_hz:g} Hz ({r['cpu'].size}) "
+                        f"| {med['cpu']:.0f} µs ({pct(r['cpu'], 99):.0f}) "
+                        f"| {med['wall']:.0f} µs ({pct(r['wall'], 99):.0f}) "
+                        f"| {med['tick']:.0f} µs | {med['bare']:.0f} µs | {med['encode']:.0f} µs "
+                        f"| {med['publish']:.0f} µs | {rest:.0f} µs |",
+                        flush=True,
+                    )
+                    topics = ", ".join(f"{k} {v:.0f}" for k, v in r["per_topic"].items())
+                    per_topic.append(f"4 × {rate:g} Hz, {tick_hz:g} Hz ticks: {topics}")
+            print("rclpy publish, mean CPU µs a tick per topic:")
+            for line in per_topic:
+                print(f"  {line}")
+            print(f"np.exp(200 points): {exp_us():.2f} µs CPU (after)")
+        finally:
+            rec.send_signal(2)
+            try:
+                rec.wait(10)
+            except subprocess.TimeoutExpired:
+                rec.kill()
+
+
+if __name__ == "__main__":
+    main()
