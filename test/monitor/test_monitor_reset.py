@@ -92,6 +92,38 @@ def test_reset_then_silence_is_stale_as_on_a_fresh_start(flight):
     assert got and got[-1].reason == "stale_input"
 
 
+@pytest.mark.parametrize("polls", [0, 1, 3])
+def test_a_poll_before_the_first_inputs_does_not_move_the_first_tick(flight, polls):
+    """The node polls ``advance(now)`` at 50 Hz; after a reset (or at start) a poll may come
+    before the new flight's first inputs, at a clock between two ticks. The ticks are those of
+    a monitor never polled: the first tick is where the inputs start it, not where the clock
+    was looked at (a poll that fixed it at the clock's tick gave the live node one more tick,
+    STALE, than the replay of the same inputs: found by the lifecycle test under load)."""
+    cfg, clean = flight
+    after = [s for s in clean if s.t >= T_RESET + 0.033]
+    rate = cfg.rate_hz
+    t_first = after[0].t
+    assert math.floor(t_first * rate) < math.ceil(t_first * rate)  # not on the tick grid
+    t_poll = t_first - 0.4 / rate  # before the first sample, after the previous tick
+
+    def run(mon: Monitor, t_reset: float | None) -> list[Assessment]:
+        if t_reset is not None:
+            mon.reset(t_reset)
+        out: list[Assessment] = []
+        for i in range(polls):
+            out += mon.advance(t_poll + 0.1 * i / rate)
+        return out + feed(mon, after)
+
+    used = Monitor(cfg)
+    feed(used, [s for s in clean if s.t < T_RESET])
+    got = run(used, t_poll - 0.2 / rate)
+    fresh = run(Monitor(cfg), None)
+    want = feed(Monitor(cfg), after)
+    assert len(want) > 50 and want[0].t >= t_first
+    assert [key(x) for x in got] == [key(x) for x in want]
+    assert [key(x) for x in fresh] == [key(x) for x in want]
+
+
 @pytest.mark.parametrize("t", [math.nan, -1.0, math.inf, "soon"])
 def test_reset_time_must_be_a_stamp(t):
     mon = Monitor(config_for("finned_missile"))
