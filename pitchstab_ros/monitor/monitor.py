@@ -317,22 +317,11 @@ class Monitor:
         if self._next_k is not None and now < self._next_k / rate:
             return []  # the next tick is not due: the common case of a 50 Hz poll
         if self._next_k is None:
-            # The ticks start where the inputs would start them, or at the clock's first time
-            # seen, as long as nothing is released: if nothing is, they are still the inputs' to
-            # start (_start_ticks), so a poll that comes before the first inputs (after a start
-            # or a reset) does not move the first tick: the ticks do not depend on when the
-            # clock was looked at.
             present = [c.first_t for c in self._used_ch if c.n > 0]
-            k = (
-                _ticks.first_tick(max(present), rate)
-                if present
-                else math.floor(self._epoch_t0 * rate)
-            )
+            k = _ticks.first_tick(max(present), rate) if present else math.floor(now * rate)
+            if self._floor_t > -_INF:  # after a reset: no tick before its time (the old flight's)
+                k = max(k, _ticks.first_tick(self._floor_t, rate))
             self._next_k = max(k, math.floor(now * rate) - MAX_PENDING_TICKS + 1)
-            out = self._run_ticks(_ticks.last_tick_at(now, rate), release=True, now=now)
-            if not out:
-                self._next_k = None
-            return out
         return self._run_ticks(_ticks.last_tick_at(now, rate), release=True, now=now)
 
     def _start_ticks(self) -> bool:

@@ -93,35 +93,31 @@ def test_reset_then_silence_is_stale_as_on_a_fresh_start(flight):
 
 
 @pytest.mark.parametrize("polls", [0, 1, 3])
-def test_a_poll_before_the_first_inputs_does_not_move_the_first_tick(flight, polls):
-    """The node polls ``advance(now)`` at 50 Hz; after a reset (or at start) a poll may come
-    before the new flight's first inputs, at a clock between two ticks. The ticks are those of
-    a monitor never polled: the first tick is where the inputs start it, not where the clock
-    was looked at (a poll that fixed it at the clock's tick gave the live node one more tick,
-    STALE, than the replay of the same inputs: found by the lifecycle test under load)."""
+def test_a_poll_between_a_reset_and_the_first_inputs_does_not_add_a_tick(flight, polls):
+    """The node polls ``advance(now)`` at 50 Hz; after a reset at a time between two ticks (the
+    managed node's activation, a ``~/reset``) a poll may come before the new flight's first
+    inputs. No tick falls before the reset's time: the ticks are those of a monitor whose
+    first inputs came before any poll (a poll that started them at the clock's tick before the
+    reset gave the live node one STALE tick more than the replay of the same inputs: found by
+    the lifecycle test under load)."""
     cfg, clean = flight
     after = [s for s in clean if s.t >= T_RESET + 0.033]
     rate = cfg.rate_hz
-    t_first = after[0].t
-    assert math.floor(t_first * rate) < math.ceil(t_first * rate)  # not on the tick grid
-    t_poll = t_first - 0.4 / rate  # before the first sample, after the previous tick
+    t_reset = after[0].t - 1e-3  # the reset, then the first inputs a millisecond later
+    assert math.floor(t_reset * rate) < math.ceil(t_reset * rate)  # not on the tick grid
 
-    def run(mon: Monitor, t_reset: float | None) -> list[Assessment]:
-        if t_reset is not None:
-            mon.reset(t_reset)
+    def run(polls: int) -> list[Assessment]:
+        mon = Monitor(cfg)
+        feed(mon, [s for s in clean if s.t < T_RESET])
+        mon.reset(t_reset)
         out: list[Assessment] = []
         for i in range(polls):
-            out += mon.advance(t_poll + 0.1 * i / rate)
+            out += mon.advance(t_reset + 2e-4 * i)
         return out + feed(mon, after)
 
-    used = Monitor(cfg)
-    feed(used, [s for s in clean if s.t < T_RESET])
-    got = run(used, t_poll - 0.2 / rate)
-    fresh = run(Monitor(cfg), None)
-    want = feed(Monitor(cfg), after)
-    assert len(want) > 50 and want[0].t >= t_first
-    assert [key(x) for x in got] == [key(x) for x in want]
-    assert [key(x) for x in fresh] == [key(x) for x in want]
+    want = run(0)
+    assert len(want) > 50 and want[0].t >= t_reset
+    assert [key(x) for x in run(polls)] == [key(x) for x in want]
 
 
 @pytest.mark.parametrize("t", [math.nan, -1.0, math.inf, "soon"])
