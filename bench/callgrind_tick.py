@@ -9,7 +9,10 @@ Each flight of bench/bench_monitor.py's scenarios is pushed through Monitor unde
 altitudes, envelope, level; called through ``functools.reduce``, whose C function callgrind's
 ``--toggle-collect`` follows), over the number of assessed ticks.
 ``--before REV``: the same for the whole ``pitchstab_ros`` package at git revision REV (extracted
-with ``git archive``), side by side. Each line prints the input shape (inputs x rate, tick rate).
+with ``git archive``), side by side. ``--band``: the coasting flights with and without the
+tolerance band (``vehicle.tolerance.*`` of bench_monitor.py), and np.exp on 200 points counted
+the same way, so that the band's cost reads in units of that ufunc call. Each line prints the
+input shape (inputs x rate, tick rate).
 Needs valgrind; takes about a minute per flight and revision.
 """
 
@@ -29,7 +32,16 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def child(flight: str) -> None:
-    """Run one pickled flight (in the valgrind child): print its assessed ticks."""
+    """Run one pickled flight (in the valgrind child): print its assessed ticks. The flight
+    ``exp``: np.exp on 200 points, 1000 times (prints TICKS 1000)."""
+    if flight == "exp":
+        import numpy as np
+
+        x = np.linspace(0.0, 1.0, 200)
+        for _ in range(1000):
+            functools.reduce(lambda _a, v: np.exp(v), (x,), None)
+        print("TICKS 1000")
+        return
     import pitchstab_ros.monitor.monitor as M  # noqa: N812
     from pitchstab_ros.monitor import Sample, Signal, config_from_parameters
 
@@ -71,18 +83,49 @@ def per_tick(flight: str, pythonpath: str | None, keep: str | None = None) -> tu
     return int(m.group(1)) / ticks, ticks
 
 
+def band_table(scenarios, shape) -> None:
+    """Instructions per assessed tick of the coasting flights with and without the band."""
+    from bench_monitor import BAND
+
+    exp200, _n = per_tick("exp", None)
+    print(f"np.exp on 200 points: {exp200:.0f} instructions a call (same counting)")
+    print(
+        f"{'scenario (band: vehicle.tolerance.*)':40s} {'input shape':26s} {'plain':>10s} "
+        f"{'band':>10s} {'band - plain':>13s} {'x exp(200)':>10s}"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, cfg, ss in list(scenarios())[:3]:  # the coasting ones, as bench_monitor
+            counts = []
+            for values in (cfg.values, {**cfg.values, **BAND}):
+                flight = str(Path(tmp) / "flight.pickle")
+                with open(flight, "wb") as f:
+                    pickle.dump((values, [(s.t, s.signal.value, s.value) for s in ss]), f)
+                counts.append(per_tick(flight, None)[0])
+            plain, band = counts
+            print(
+                f"{name:40s} {shape(cfg, ss):26s} {plain:10.0f} {band:10.0f} "
+                f"{band - plain:13.0f} {(band - plain) / exp200:10.1f}",
+                flush=True,
+            )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--before", help="git revision to compare with (whole pitchstab_ros package)")
     ap.add_argument("--only", action="append", help="scenario name (repeatable); default all")
     ap.add_argument("--keep", help="directory for callgrind's output files (callgrind_annotate)")
+    ap.add_argument("--band", action="store_true", help="the band's cost (coasting flights)")
     args = ap.parse_args()
     if args.child:
         child(args.child)
         return
     sys.path.insert(0, str(REPO / "bench"))
     from bench_monitor import scenarios, shape
+
+    if args.band:
+        band_table(scenarios, shape)
+        return
 
     with tempfile.TemporaryDirectory() as old:
         if args.before:
