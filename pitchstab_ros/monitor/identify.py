@@ -56,7 +56,14 @@ import numpy as np
 
 from pitchstab_ros.physics import kernels as K  # noqa: N812
 
-from .identify_fit import _RAMP_TERMS, correlation_of, difference_gain, fourier_fit, window
+from .identify_fit import (
+    _RAMP_TERMS,
+    correlation_of,
+    difference_gain,
+    difference_gain_of,
+    fourier_fit,
+    window,
+)
 from .identify_fit import RAMP as _RAMP
 
 __all__ = [
@@ -382,6 +389,13 @@ class Identifier:
         R = np.exp(np.multiply.outer(psi, self._rates)) * w[:, None]
         return (E[:, :, None] * R[:, None, :]).reshape(psi.size, -1)
 
+    def _gains(self, om: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """The inverse gains of the central first and second differences on each of the sums'
+        exponentials e^(ψs) (ψ = om (t − tk), the window's four terms times e^(−iκψ)), sample
+        step ``h`` (s) and phase rate ``om`` (rad/s) of this update (:func:`difference_gain_of`):
+        the sums of the differenced terms are multiplied by them as they are added."""
+        return difference_gain_of(self._s * (om * h))
+
     def _fused(self, T, A, q, a, om) -> np.ndarray:
         """α through the complementary filter α̇_f = q − aα_f + ω_c(α − α_f) (the kinematics
         of Eq 2 with the measured q; ω_c = :data:`_CROSSOVER` √c_file) at the stamps ``T`` of
@@ -404,8 +418,13 @@ class Identifier:
         inp = qn + wc * An
         prev_inp = np.concatenate(([q0 + wc * a0], inp[:-1]))
         dt = np.diff(np.concatenate(([t0], Tn)))
-        lam = np.exp(-k * dt)
-        u = 0.5 * (inp + prev_inp) * ((1.0 - lam) / k if k > 0.0 else dt)
+        # Tustin's rule prewarped at the pitch frequency ω (the file's, `om`): s → C(1 − z⁻¹)/(1 +
+        # z⁻¹), C = ω/tan(ωΔt/2): exact in gain and phase at ω and at DC (a plain trapezoid
+        # makes α_f (ωΔt)²/12 small in the band, C_mα as much too large, and lags)
+        half = np.minimum(0.5 * om * dt, 1.5)
+        inv_c = np.where(half > 1e-8, np.tan(half) / max(om, 1e-300), 0.5 * dt)  # 1/C
+        lam = (1.0 - k * inv_c) / (1.0 + k * inv_c)
+        u = (inp + prev_inp) * inv_c / (1.0 + k * inv_c)
         P = np.cumprod(lam)
         xf = P * (x0 + np.cumsum(u / P))
         Af = np.concatenate((old, xf))
@@ -446,8 +465,12 @@ class Identifier:
         X[4] = ga * af  # the moment equation's C_mα̇ γ̇ (times −(1 − r))
         X[5] = k1  # trim moment C_m0
         X[6] = k1 * af  # the moment equation's stiffness, Eq 3
-        W = self._weights(tt, wspan, tk, om)
-        self._alpha.S += X @ W
+        XW = X @ self._weights(tt, wspan, tk, om)
+        g1, g2 = self._gains(om, self._h[0])  # the differences' gains in the band, exact
+        XW[0] *= g2
+        XW[2] *= g1
+        XW[7] *= g1
+        self._alpha.S += XW
         wr = np.exp(self._beta * (tt - tk) * om) * wspan * 0.5
         self._moments += (wr.sum(), wr @ a, wr @ (a * a))
         d3 = np.diff(A, 3)
@@ -486,7 +509,9 @@ class Identifier:
         X[0] = (Q[3:] - Q[1:-2]) / span  # q̇, Eq 3
         self._h[1] = 0.5 * float(span.mean())
         X[1] = g * Q[2:-1]  # hσρV q
-        self._q.S += X @ self._weights(tt, wspan, tk, om)
+        XW = X @ self._weights(tt, wspan, tk, om)
+        XW[0] *= self._gains(om, self._h[1])[0]
+        self._q.S += XW
         d3 = np.diff(Q, 3)
         wn = np.exp(self._beta * (T[3:] - tk) * om)
         self._q_noise += (wn @ (d3 * d3), wn.sum())
@@ -550,11 +575,10 @@ class Identifier:
             Sq = self._q.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
             r = ratio_of(vk)
             phi = np.column_stack((S[6], Sq[1] - (1.0 - r) * S[4], S[5]))
-            y = Sq[0] * difference_gain(KAPPA * self._omega, self._h[1])[0]
+            y = Sq[0]
         else:
-            g1, g2 = difference_gain(KAPPA * self._omega, self._h[0])
-            phi = np.column_stack((S[1], g1 * S[2] + S[9], S[3]))
-            y = g2 * S[0] + g1 * S[7] + S[8]
+            phi = np.column_stack((S[1], S[2] + S[9], S[3]))
+            y = S[0] + S[7] + S[8]
         lam = self._noise_shape(vk, with_q, noise)
         lam /= math.sqrt(float(np.mean(lam.real**2 + lam.imag**2)))
         corr, taper, n_real = self._band(cycles)
@@ -562,7 +586,7 @@ class Identifier:
         if fit is None:
             return base
         theta, cov, _cond = fit
-        if self._jumped(y, phi @ theta):
+        if not with_q and self._jumped(y, phi @ theta):
             return base
         # the sandwich's own scatter from update to update is large (few degrees of freedom):
         # its running mean over the last updates (reset with the sums)

@@ -9,7 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["RAMP", "correlation_of", "difference_gain", "fourier_fit", "window"]
+__all__ = [
+    "RAMP",
+    "correlation_of",
+    "difference_gain",
+    "difference_gain_of",
+    "fourier_fit",
+    "window",
+]
 
 RAMP = 1.0  # γ of the window's rise from now, per radian of phase (:func:`window`)
 _COND_MAX = 1e8
@@ -95,4 +102,20 @@ def difference_gain(omega: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
         g1 = np.where(x > 1e-8, x / np.sin(x), 1.0)
         s2 = np.sin(0.5 * x)
         g2 = np.where(x > 1e-8, (0.5 * x) ** 2 / (s2 * s2), 1.0)
+    return g1, g2
+
+
+def difference_gain_of(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse gains of the central first and second differences on a test function
+    e^(st) (the transforms' exponentials, :func:`window` times e^(−iκφ)) at ``z`` = s h
+    (complex; h the sample step, s). Summed by parts, Σ e^(st_i)(x_(i+1) − x_(i−1))/(2h)·h
+    = −Σ x_i e^(st_i) sinh z while the exact ∫e^(st)ẋ dt = −z Σ x_i e^(st_i): the inverse gains
+    are z/sinh z and (z/2)²/sinh²(z/2) (for s = −iω those of :func:`difference_gain`; the
+    window's decaying terms, rates up to 3 per radian of phase, need their own)."""
+    z = np.asarray(z, dtype=complex)
+    small = np.abs(z) < 1e-8
+    zs = np.where(small, 1.0, z)
+    g1 = np.where(small, 1.0, zs / np.sinh(zs))
+    s2 = np.sinh(0.5 * zs)
+    g2 = np.where(small, 1.0, (0.5 * zs) ** 2 / (s2 * s2))
     return g1, g2

@@ -307,3 +307,47 @@ def test_a_kick_in_q_is_left_out(monkeypatch):
     monkeypatch.setattr(identify, "_KICK", math.inf)
     monkeypatch.setattr(identify, "_JUMP", math.inf)
     assert abs(last_of(a_kick, q_kick).Cm_damping / plain.Cm_damping - 1.0) > 0.5
+
+
+@pytest.mark.parametrize("with_q", [False, True])
+def test_coarse_sampling_is_exact(with_q):
+    """α (and q) at 20 Hz, ωh ≈ 0.43 (the slender re-entry's last seconds at 100 Hz): noise-free,
+    both derivatives to 3e-3 with q (1.5e-2 with α alone). The differences' gains are undone
+    per exponential of the window (its decaying terms have their own, :func:`difference_gain_of`)
+    and the complementary filter is Tustin's rule prewarped at ω; with the gain of e^(−iκψ)
+    alone and the plain trapezoid the damping was 2.3 % off with q."""
+    vk = VEHICLE.constants
+    t, a, b, c = _flight(vk, n_s=4.0)
+    q = _with_q(vk, t, a, b, c)
+    t, a, q = t[::5], a[::5], q[::5]
+    wn = math.sqrt(c)
+    assert 0.4 < wn * (t[1] - t[0]) < 0.5
+    state = (V, 0.0, 0.0, RHO, 0.0, 0.0, 0.0, 0.0, 0.0)
+    idf = Identifier(0.8, 4.0)
+    for k in range(1, 41):
+        last = idf.update(t, a, k / 10.0, state, vk, wn, (t, q) if with_q else None)
+    assert last.identifiable and last.pitch_rate is with_q
+    tol = 3e-3 if with_q else 1.5e-2  # (α alone: the window's rise from the start remains)
+    assert last.Cm_alpha == pytest.approx(-0.6, rel=tol)
+    assert last.Cm_damping == pytest.approx(-2.5, rel=tol)
+
+
+def test_difference_gain_of_undoes_the_central_differences():
+    """Σ e^(st_i)·(x_(i+1) − x_(i−1))/(2h)·h times the first gain, and the second difference's
+    sum times the second, equal the exact integrals ∫e^(st)ẋ dt and ∫e^(st)ẍ dt (by parts, the
+    boundary terms of the window removed: x vanishes at both ends), for decaying complex s."""
+    from pitchstab_ros.monitor.identify_fit import difference_gain_of
+
+    h = 0.01
+    t = np.arange(0.0, 20.0 + h / 2, h)
+    x = np.sin(math.pi * t / 20.0) ** 6 * np.cos(30.0 * t)  # vanishes smoothly at both ends
+    for s in (-30j, 0.5 - 33j, 3.0 * 30.0 - 30j):
+        e = np.exp(s * (t - 20.0))
+        d1 = np.sum(e[1:-1] * (x[2:] - x[:-2]) / (2 * h)) * h
+        d2 = np.sum(e[1:-1] * (x[2:] - 2 * x[1:-1] + x[:-2]) / h**2) * h
+        exact1 = -s * np.sum(e * x) * h  # ∫e ẋ = −s∫e x (x = 0 at the ends)
+        exact2 = s * s * np.sum(e * x) * h
+        g1, g2 = difference_gain_of(np.array([s * h]))
+        assert d1 * g1[0] == pytest.approx(exact1, rel=1e-6)
+        assert d2 * g2[0] == pytest.approx(exact2, rel=1e-6)
+        assert abs(d1 / exact1 - 1.0) > 1e-3  # the gain is needed
