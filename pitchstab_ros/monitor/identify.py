@@ -96,6 +96,7 @@ _COV_RATE = 0.3  # the covariance's running mean over about 3 updates
 _MISFIT_FLOOR = 1e-4  # (a misfit of 1 % of the equation's amplitude at least)
 _KICK = 8.0  # a second difference of q beyond this many RMS of the past ones is a kick
 _LAG_WIDTHS = 8.0  # the residuals' correlation is taken over this many forgetting rates of κ
+_W2_TERMS = np.array([1.0, -6.0, 15.0, -20.0, 15.0, -6.0, 1.0])  # (1 − x)⁶: the window²
 _ZETA_SHAPE = 0.05  # the damping ratio of the noise shape without q (keeps it finite at κ = 1)
 
 # Contract for ground tools: add at the end, never rename or reorder (docs/interface.md).
@@ -256,7 +257,7 @@ class Identifier:
         self._af_t = -math.inf  # the stamp of the last fused one, s
         self._af_in = (0.0, 0.0)  # q (rad/s) and α (rad) there
         self._q = _Signal(2)
-        self._moments = np.zeros(3)  # Σw, Σwα, Σwα² (the forgetting's weights)
+        self._w2 = np.zeros(_W2_TERMS.size)  # Σ (k₁w)² e^(ψ(2β + m)): the stiffness's noise
         self._noise = np.zeros(2)  # Σw (Δ³α)², Σw
         self._q_noise = np.zeros(2)  # Σw (Δ³q)², Σw
         self._q_d2 = np.zeros(2)  # Σw (Δ²q)², Σw: the kick detector's scale
@@ -280,6 +281,7 @@ class Identifier:
             rates = self._beta + _RAMP * np.arange(_RAMP_TERMS.size)
             self._s = (rates[None, :] - 1j * KAPPA[:, None]).ravel()
             self._rates, self._minus_i_kappa = rates, -1j * KAPPA
+            self._rates2 = 2.0 * self._beta + _RAMP * np.arange(_W2_TERMS.size)  # of the window²
             self._bands: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
 
     def _band(self, cycles: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -338,7 +340,7 @@ class Identifier:
             self._alpha.S *= rot
             self._q.S *= rot
             decay = math.exp(-self._beta * dphi)
-            self._moments *= decay
+            self._w2 *= np.exp(-dphi * self._rates2)
             self._noise *= decay
             self._q_noise *= decay
             self._q_d2 *= decay
@@ -372,13 +374,17 @@ class Identifier:
             if self._start is None or sig.start > self._start:
                 if self._start is not None:
                     self._alpha.S[:] = 0.0
+                    self._w2[:] = 0.0
                     self._q.S[:] = 0.0
                     self._cov = None
                 self._start = sig.start
 
-    def _weights(self, tt: np.ndarray, span: np.ndarray, tk: float, om: float) -> np.ndarray:
+    def _weights(
+        self, tt: np.ndarray, span: np.ndarray, tk: float, om: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The test functions times the forgetting, the trapezoid weights and the rise of the
-        window from the start of the data (:func:`window`'s ramp the other way), n × nκ."""
+        window from the start of the data (:func:`window`'s ramp the other way), n × nκ, and
+        the trapezoid weights times that rise (s), n."""
         psi = (tt - tk) * om  # phase relative to the tick, rad (<= 0)
         w = 0.5 * span
         u = (tt - self._start) * (om * _RAMP)  # the phase since the start, in ramp units
@@ -387,7 +393,7 @@ class Identifier:
         # exp(ψ(β_j − iκ)) as exp(−iκψ)·(exp(β_jψ)·w): one complex exponential per κ
         E = np.exp(np.multiply.outer(psi, self._minus_i_kappa))
         R = np.exp(np.multiply.outer(psi, self._rates)) * w[:, None]
-        return (E[:, :, None] * R[:, None, :]).reshape(psi.size, -1)
+        return (E[:, :, None] * R[:, None, :]).reshape(psi.size, -1), w
 
     def _gains(self, om: float, h: float) -> tuple[np.ndarray, np.ndarray]:
         """The inverse gains of the central first and second differences on each of the sums'
@@ -465,14 +471,15 @@ class Identifier:
         X[4] = ga * af  # the moment equation's C_mα̇ γ̇ (times −(1 − r))
         X[5] = k1  # trim moment C_m0
         X[6] = k1 * af  # the moment equation's stiffness, Eq 3
-        XW = X @ self._weights(tt, wspan, tk, om)
+        W, w = self._weights(tt, wspan, tk, om)
+        XW = X @ W
         g1, g2 = self._gains(om, self._h[0])  # the differences' gains in the band, exact
         XW[0] *= g2
         XW[2] *= g1
         XW[7] *= g1
         self._alpha.S += XW
-        wr = np.exp(self._beta * (tt - tk) * om) * wspan * 0.5
-        self._moments += (wr.sum(), wr @ a, wr @ (a * a))
+        kw = k1 * w
+        self._w2 += (kw * kw) @ np.exp(np.multiply.outer((tt - tk) * om, self._rates2))
         d3 = np.diff(A, 3)
         wn = np.exp(self._beta * (T[3:] - tk) * om)
         self._noise += (wn @ (d3 * d3), wn.sum())
@@ -509,7 +516,7 @@ class Identifier:
         X[0] = (Q[3:] - Q[1:-2]) / span  # q̇, Eq 3
         self._h[1] = 0.5 * float(span.mean())
         X[1] = g * Q[2:-1]  # hσρV q
-        XW = X @ self._weights(tt, wspan, tk, om)
+        XW = X @ self._weights(tt, wspan, tk, om)[0]
         XW[0] *= self._gains(om, self._h[1])[0]
         self._q.S += XW
         d3 = np.diff(Q, 3)
@@ -550,27 +557,61 @@ class Identifier:
         if typ is not None and mis > _JUMP * typ and mis > _MISFIT_FLOOR:
             self._alpha.S[:] = 0.0
             self._q.S[:] = 0.0
+            self._w2[:] = 0.0
             self._start, self._cycles, self._misfit, self._cov = self._tick_t, 0.0, None, None
             return True
         self._misfit = mis if typ is None else typ + _MISFIT_RATE * (mis - typ)
         return False
 
+    def _excitation(
+        self, S_k: np.ndarray, S_trim: np.ndarray, noise: float, with_q: bool
+    ) -> tuple[float, float]:
+        """(excitation, the expected noise power Σ_κ E|N(κ)|² of the stiffness column): the RMS
+        of the oscillation of α in the band of the transforms over the memory, weighted as the
+        stiffness column weights it (k₁ = (hσ/L)ρV² along the samples), the trim and the
+        noise's own share taken out, divided by the per-sample noise std of the α the
+        regressors use there (module doc). From the stiffness column's transforms ``S_k``
+        (k₁α, or k₁α_f with q) less their least-squares multiple of the trim moment's
+        ``S_trim`` (k₁: the window's leak of the mean into the band), Parseval over the κ grid:
+        RMS² = (ωΔκh/π)(Σ|X|²/Q − Σ σ_κ²), Q = Σ(k₁w)²Δt² (the noise power of a transform per
+        unit variance), σ_κ the noise std of that α at κω: σ_n alone; with q the fused α's,
+        √(ω_c²σ_n² + σ_q²)/|a + ω_c + iκω| (the complementary filter's response)."""
+        Q = float(_W2_TERMS @ self._w2)
+        if not Q > 0.0:
+            return 0.0, 0.0
+        om = self._omega
+        if with_q:
+            sq, snq = self._q_noise
+            nq2 = sq / snq / _NOISE_D3 if snq > 0.0 else 0.0
+            wc = _CROSSOVER * om
+            k = (float(self._coef[0]) if self._coef is not None else 0.0) + wc
+            var = (wc * wc * noise * noise + nq2) / (k * k + (KAPPA * om) ** 2)
+            var1 = (wc * wc * noise * noise + nq2) / (k * k + om * om)
+        else:
+            var = np.full(KAPPA.size, noise * noise)
+            var1 = noise * noise
+        n_t = float(np.vdot(S_trim, S_trim).real)
+        osc = S_k - (float(np.vdot(S_trim, S_k).real) / n_t) * S_trim if n_t > 0.0 else S_k
+        power = float(np.vdot(osc, osc).real) / Q
+        n_var = float(var.sum())
+        rms2 = om * float(KAPPA[1] - KAPPA[0]) * self._h[0] / math.pi * (power - n_var)
+        if not rms2 > 0.0:
+            return 0.0, Q * n_var
+        return (math.sqrt(rms2 / var1) if var1 > 0.0 else math.inf), Q * n_var
+
     def _estimate(self, vk: K.VehicleConstants, with_q: bool) -> Identification:
-        sw, swa, swa2 = self._moments
         sn, snw = self._noise
-        if not (sw > 0.0 and snw > 0.0):
+        if not snw > 0.0:
             return NOT_IDENTIFIED
-        mean = swa / sw
-        rms = math.sqrt(max(0.0, swa2 / sw - mean * mean))
         noise = math.sqrt(sn / snw / _NOISE_D3)
-        excitation = rms / noise if noise > 0.0 else math.inf
+        S = self._alpha.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
+        excitation, n_power = self._excitation(S[6] if with_q else S[1], S[5], noise, with_q)
         cycles = self._cycles
         base = Identification(
             excitation=excitation, cycles=cycles, alpha_noise_std=noise, pitch_rate=with_q
         )
         if not (excitation >= self.min_excitation and cycles >= 1.0):
             return base
-        S = self._alpha.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
         if with_q:
             Sq = self._q.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
             r = ratio_of(vk)
@@ -582,7 +623,11 @@ class Identifier:
         lam = self._noise_shape(vk, with_q, noise)
         lam /= math.sqrt(float(np.mean(lam.real**2 + lam.imag**2)))
         corr, taper, n_real = self._band(cycles)
-        fit = fourier_fit(phi, y, lam[:, None] * corr * lam.conj()[None, :], taper, n_real)
+        gram = None
+        if with_q:  # the fused α's noise in the stiffness column (errors in the variables)
+            gram = np.zeros((3, 3))
+            gram[0, 0] = n_power
+        fit = fourier_fit(phi, y, lam[:, None] * corr * lam.conj()[None, :], taper, n_real, gram)
         if fit is None:
             return base
         theta, cov, _cond = fit

@@ -51,12 +51,18 @@ def fourier_fit(
     corr: np.ndarray,
     taper: np.ndarray | None = None,
     n_real: float | None = None,
+    noise_gram: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float] | None:
     """Least squares of the complex equations ``y`` ≈ ``phi`` θ (nκ, nκ × p; θ real) with the
     residual correlation ``corr`` (nκ × nκ): (θ, its covariance (module doc), the condition
-    number of the column-scaled normal matrix), or None when singular."""
+    number of the column-scaled normal matrix), or None when singular. ``noise_gram`` (p × p):
+    the expected Re(NᴴN) of the noise N in the columns, taken out of the normal matrix (the
+    bias-compensated least squares of errors in the variables: a noisy column's own noise
+    power would shrink its coefficient by the noise's share of it)."""
     ph = phi.conj().T
     G = (ph @ phi).real
+    if noise_gram is not None:
+        G = G - noise_gram
     scale = np.sqrt(np.diag(G))
     if not np.all(scale > 0.0):
         return None

@@ -351,3 +351,59 @@ def test_difference_gain_of_undoes_the_central_differences():
         assert d1 * g1[0] == pytest.approx(exact1, rel=1e-6)
         assert d2 * g2[0] == pytest.approx(exact2, rel=1e-6)
         assert abs(d1 / exact1 - 1.0) > 1e-3  # the gain is needed
+
+
+def test_excitation_is_the_oscillation_in_the_band_over_the_noise():
+    """A constant-amplitude oscillation A cos(κ√c t) on a trim of 0.02 rad with white noise σ:
+    the excitation is A/√2/σ to 15 % at κ = 0.7 .. 1.3 (α alone), the trim does not count
+    (noise and trim alone: below 1), and with q it is A/√2 over the fused α's noise in the
+    band, √(ω_c²σ² + σ_q²)/|a + ω_c + i√c|."""
+    vk = VEHICLE.constants
+    c = float(K.c_coefficient(vk, V, RHO, 0.0, 0.0, 0.0, 0.0))
+    wn = math.sqrt(c)
+    t = np.arange(0.0, 20.0, 1.0 / RATE)
+    state = (V, 0.0, 0.0, RHO, 0.0, 0.0, 0.0, 0.0, 0.0)
+    rng = np.random.default_rng(1)
+    wc, k = 0.2 * wn, vk.A4 * RHO * V + 0.2 * wn
+    for amp, sigma, kappa in ((0.01, 0.001, 1.0), (0.01, 0.001, 1.3), (0.01, 0.001, 0.7),
+                              (0.003, 0.003, 1.0), (0.0, 0.002, 1.0)):  # fmt: skip
+        w = kappa * wn
+        a = amp * np.cos(w * t) + 0.02 + sigma * rng.standard_normal(t.size)
+        q = -amp * w * np.sin(w * t) + vk.A4 * RHO * V * a + 0.002 * rng.standard_normal(t.size)
+        for with_q in (False, True):
+            idf = Identifier(0.8, 4.0)
+            for j in range(1, 201):
+                last = idf.update(t, a, j / 10.0, state, vk, wn, (t, q) if with_q else None)
+            noise = math.hypot(wc * sigma, 0.002) / math.hypot(k, wn) if with_q else sigma
+            expected = amp / math.sqrt(2.0) / noise
+            if amp == 0.0:
+                assert last.excitation < 1.0
+            else:
+                assert last.excitation == pytest.approx(expected, rel=0.15)
+
+
+def test_expected_noise_power_of_the_stiffness_column():
+    """The expected noise power of the stiffness column's transforms (the errors in the
+    variables taken out of the normal matrix with q) against the realised one: the same 10 s
+    flight identified with and without α noise, Σ_κ|N(κ)|² of the difference, its mean over 30
+    noise realisations within 20 % of the expectation, α alone (k₁α, white) and with q (k₁α_f)."""
+    from pitchstab_ros.monitor.identify import _RAMP_TERMS, KAPPA
+
+    vk = VEHICLE.constants
+    t, a, b, c = _flight(vk, n_s=10.0)
+    q = _with_q(vk, t, a, b, c)
+    wn = math.sqrt(c)
+    state = (V, 0.0, 0.0, RHO, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for with_q, row in ((False, 1), (True, 6)):
+        ratios = []
+        for seed in range(30):
+            noisy = a + 0.002 * np.random.default_rng(seed).standard_normal(a.size)
+            pair = (Identifier(0.8, 4.0), Identifier(0.8, 4.0))
+            for j in range(1, 101):
+                for idf, x in zip(pair, (a, noisy), strict=True):
+                    idf.update(t, x, j / 10.0, state, vk, wn, (t, q) if with_q else None)
+            S = [p._alpha.S.reshape(-1, KAPPA.size, 4) @ _RAMP_TERMS for p in pair]
+            n = S[1][row] - S[0][row]
+            _exc, power = pair[1]._excitation(S[1][row], S[1][5], 0.002, with_q)
+            ratios.append(float(np.vdot(n, n).real) / power)
+        assert np.mean(ratios) == pytest.approx(1.0, abs=0.2)

@@ -37,16 +37,21 @@ def _assessments(sc, traj, overrides, seed=1):
 
 @pytest.mark.parametrize("case", ["right file", "Cm_q x3", "Cm_alpha x0.7", "Cm_alpha x1.3"])
 def test_reduced_validation(constant_speed, case):
-    """Two seeds: a wrong file raises model_mismatch within 3 true pitch cycles of the first
-    identifiable tick, the right one never; the truth inside ±2σ at the last identifiable tick."""
+    """Ten seeds: a wrong file raises model_mismatch within 3 true pitch cycles of the first
+    identifiable tick, the right one never; the truth inside ±2σ at the last identifiable tick
+    at >= 8 of the 10 seeds (with a right ±2σ bound that passes 99 % of the time, with a bound
+    half the true spread 34 %: both better than the two seeds both inside it replaces, 91 % and
+    47 %; the 90 % target is measured over 20 seeds by the command)."""
     sc, traj, truth = constant_speed
-    for seed in (1, 2):
+    covered = 0
+    for seed in range(1, 11):
         r = vi.fly(sc, traj, CASES[case], seed, truth)
-        assert r.covered_Cm_alpha and r.covered_damping
+        covered += bool(r.covered_Cm_alpha and r.covered_damping)
         if case == "right file":
             assert not r.mismatch
         else:
             assert r.mismatch and r.cycles_to_mismatch <= 3.0
+    assert covered >= 8
 
 
 def test_mismatch_warning_names_the_derivative_and_both_values(constant_speed):
