@@ -14,7 +14,9 @@ Columns (over the seeds; "-" where there is nothing to count)
     when a more severe reason is shown). cycles: median and worst number of true pitch cycles
     (half the zero crossings of the true α) from the first identifiable tick to the first
     mismatch. cover: seeds whose true C_mα and C_mq + C_mα̇ both lie inside the identified ±2σ
-    at the last identifiable tick (per derivative in brackets). y_id err: the identified vehicle's
+    at the last identifiable tick (per derivative in brackets). z: mean / standard deviation over
+    the seeds of (identified − true)/σ there, C_mα; C_mq + C_mα̇ (a mean away from 0 is a bias,
+    a spread above 1 a σ too small). y_id err: the identified vehicle's
     critical altitude at the last converged tick before the true onset (the envelope turn of the
     true α) minus the true onset altitude, median and worst relative; y_file err the same for the
     file's forecast.
@@ -87,6 +89,8 @@ class IdentificationRun:
     y_truth: float  # true onset altitude (envelope turn), m
     y_identified: float  # identified critical altitude then, m
     y_file: float  # the file's then, m
+    z_Cm_alpha: float = NAN  # (identified − true)/σ at the last identifiable tick
+    z_damping: float = NAN
 
 
 def _file_value(sc: Scenario, key: str) -> float:
@@ -147,14 +151,13 @@ def fly(
         seg = a_true[(t_true >= t0) & (t_true <= t1)]
         cycles = 0.5 * float(np.count_nonzero(np.signbit(seg[1:]) != np.signbit(seg[:-1])))
     cov_a = cov_d = None
+    z_a = z_d = NAN
     if ok:
         v = ok[-1].identification
         true_a, true_d = sc.vehicle.Cm_alpha, sc.vehicle.Cm_q + sc.vehicle.Cm_alphadot
-        cov_a = abs(v[_I["Cm_alpha"]] - true_a) <= 2.0 * v[_I["sigma_Cm_alpha"]]
-        cov_d = (
-            abs(v[_I["Cm_q_plus_Cm_alphadot"]] - true_d)
-            <= 2.0 * v[_I["sigma_Cm_q_plus_Cm_alphadot"]]
-        )
+        z_a = (v[_I["Cm_alpha"]] - true_a) / v[_I["sigma_Cm_alpha"]]
+        z_d = (v[_I["Cm_q_plus_Cm_alphadot"]] - true_d) / v[_I["sigma_Cm_q_plus_Cm_alphadot"]]
+        cov_a, cov_d = bool(abs(z_a) <= 2.0), bool(abs(z_d) <= 2.0)
     y_id = y_file = NAN
     if math.isfinite(t_onset):
         before = [a for a in out if a.t <= t_onset + 1e-9]
@@ -169,7 +172,7 @@ def fly(
             NAN,
         )  # fmt: skip
     return IdentificationRun(
-        sc.name, label, seed, bool(mm), cycles, cov_a, cov_d, y_onset, y_id, y_file
+        sc.name, label, seed, bool(mm), cycles, cov_a, cov_d, y_onset, y_id, y_file, z_a, z_d
     )
 
 
@@ -211,13 +214,23 @@ def _pct(values: list[float]) -> str:
     return f"{100.0 * float(np.median(v)):+.1f}% / {100.0 * worst:+.1f}%"
 
 
+def _z(rs: Sequence[IdentificationRun]) -> str:
+    """Mean and spread over the seeds of (identified − true)/σ of both derivatives: a mean
+    away from 0 is a bias, a spread above 1 a σ too small."""
+    out = []
+    for z in ([r.z_Cm_alpha for r in rs], [r.z_damping for r in rs]):
+        v = np.array([x for x in z if math.isfinite(x)])
+        out.append(f"{v.mean():+.2f}/{v.std(ddof=1):.2f}" if v.size > 1 else "-")
+    return "; ".join(out)
+
+
 def format_rows(runs: Sequence[IdentificationRun]) -> str:
     """The table: one row per (scenario, case) over its seeds (module doc)."""
     groups: dict[tuple[str, str], list[IdentificationRun]] = {}
     for r in runs:
         groups.setdefault((r.scenario, r.case), []).append(r)
     head = ("scenario", "vehicle file", "seeds", "mismatch", "cycles med/max", "cover (a, d)",
-            "y_id err med/worst", "y_file err med/worst")  # fmt: skip
+            "y_id err med/worst", "y_file err med/worst", "z mean/sd (a; d)")  # fmt: skip
     rows = [head]
     for (name, case), rs in groups.items():
         n = len(rs)
@@ -237,6 +250,7 @@ def format_rows(runs: Sequence[IdentificationRun]) -> str:
                 f"{sum(both)}/{len(both)} ({sum(ca)}, {sum(cd)})" if both else "-",
                 _pct(rel_id),
                 _pct(rel_f),
+                _z(rs),
             )
         )
     width = [max(len(r[i]) for r in rows) for i in range(len(head))]
