@@ -10,11 +10,13 @@ Equation error
     nuisance (the trim that gravity gives α). With the measured pitch rate q, the moment
     equation (Eq 3) itself: q̇ = (hσ/L)ρV² (C_mα α_f + C_m0) + hσρV D (q − (1 − r) a α_f),
     a = A₄ρV + T/(mV) (γ̇ = aα, §2), C_m0 a nuisance trim moment, α_f the measured α through a
-    complementary filter with the integrated q (:meth:`Identifier._fused`).
+    complementary filter with the integrated q (:meth:`Identifier._fused`; Tustin's rule
+    prewarped at the file's pitch frequency).
 
 Recursive Fourier-transform regression (Morelli, AIAA-99-4043)
     Each term of the equation, sampled on its own signal's stamps (derivatives by central
-    differences, their gain in the band corrected; the state interpolated linearly between the
+    differences, their gain on each of the sums' exponentials undone as the samples are added,
+    :func:`.identify_fit.difference_gain_of`; the state interpolated linearly between the
     updates), is transformed with the test functions exp(−iκφ) at :data:`KAPPA` multiples κ of
     the vehicle file's pitch phase φ = ∫√c dt (a chirp that follows the file's frequency along
     the flight), weighted by the window of :func:`.identify_fit.window`: forgetting f^(age in
@@ -29,15 +31,18 @@ Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
     The sandwich G⁻¹BG⁻¹ of :func:`.identify_fit.fourier_fit`: the transforms' correlation over κ
     (:func:`.identify_fit.correlation_of`) times the equation error's spectrum, or, where
     larger, the residuals' own products over neighbouring κ (Bartlett), averaged over the last
-    updates.
+    updates. With q the normal matrix G has the fused α's expected noise power in the stiffness
+    column taken out (errors in the variables; :meth:`Identifier._excitation`).
 
 Impulses
     A step of q (a pitch kick) is left out of every term (:data:`_KICK`); without q, a jump of the
     fit's misfit (:data:`_JUMP`) starts the sums again.
 
 Identifiability (``identification.min_excitation``)
-    The excitation is the RMS of α about its mean over the memory (the same forgetting) divided
-    by the α noise σ_n (from the third differences of α, var Δ³n = 20σ_n²). Nothing is
+    The excitation is the RMS of α's oscillation in the band of the transforms over the memory,
+    weighted as the stiffness column weights it (the trim and the noise's own share taken out),
+    divided by the per-sample noise of the α that column uses: the α noise σ_n (from the third
+    differences of α, var Δ³n = 20σ_n²), with q the fused α's at the pitch frequency. Nothing is
     identified (``identifiable`` false, NaN values) below ``min_excitation``, with less than one
     pitch cycle of data in the memory, or with G ill-conditioned (condition number of the
     column-scaled G above 1e8). ``converged``: identifiable, σ(C_mα) below 5 % of |C_mα| and
@@ -58,13 +63,17 @@ from pitchstab_ros.physics import kernels as K  # noqa: N812
 
 from .identify_fit import (
     _RAMP_TERMS,
+    KAPPA,
+    band_excitation,
     correlation_of,
     difference_gain,
     difference_gain_of,
     fourier_fit,
+    tustin_low_pass,
     window,
 )
 from .identify_fit import RAMP as _RAMP
+from .identify_signal import SignalSums, ratio_of, tick_coefficients
 
 __all__ = [
     "IDENTIFICATION_LABELS",
@@ -81,9 +90,6 @@ __all__ = [
 
 _NAN = math.nan
 _TWO_PI = 2.0 * math.pi
-#: multiples of the file's pitch frequency the equations are transformed at (the band where the
-#: oscillation is when the file's C_mα is off by up to a factor 3)
-KAPPA = np.linspace(0.55, 1.8, 26)
 _CADENCE_MAX = 5  # the estimator is updated at least every this many ticks
 _GAP_CYCLES = 0.1  # a gap in a signal longer than this fraction of a pitch period restarts it
 _CONV_CM_ALPHA = 0.05  # converged: σ(C_mα) below this fraction of |C_mα| ...
@@ -171,71 +177,6 @@ def identified_constants(vk: K.VehicleConstants, ident: Identification) -> K.Veh
     )
 
 
-def ratio_of(vk: K.VehicleConstants) -> float:
-    """r = C_mq/(C_mq + C_mα̇) of a vehicle (1 when the sum is 0)."""
-    d = vk.Cm_q + vk.Cm_alphadot
-    return vk.Cm_q / d if d != 0.0 else 1.0
-
-
-def tick_coefficients(vk: K.VehicleConstants, state: tuple[float, ...]) -> np.ndarray:
-    """(b₀, c₀, (hσ/L)ρV², hσρV, the C_mq part of c per D, hσρV·a) at a tick's filtered state
-    (V, V̇, V̈, ρ, l₁, l₂, T, Ṫ, T̈; SI, l₁ = d ln ρ/dt): the factors of the equation error
-    (module doc; Eqs 5, 6 and §2's a)."""
-    V, Vd, _Vdd, rho, l1, _l2, T, Td, _Tdd = state
-    h = vk.S / (2.0 * vk.m)
-    hs = h * vk.sigma
-    mV = vk.m * V
-    a = vk.A4 * rho * V + T / mV  # Eq 5 without the moment derivatives; §2's a
-    c0 = vk.A4 * rho * (Vd + V * l1) - T * Vd / (mV * V) + Td / mV  # Eq 6, ȧ
-    g = hs * rho * V  # the damping derivative's factor in Eq 5
-    c_q = ratio_of(vk) * (h * hs * vk.CL_alpha * rho * V * V + hs * T / vk.m) * rho  # Eq 6
-    return np.array((a, c0, hs / vk.L * rho * V * V, g, c_q, g * a))
-
-
-class _Signal:
-    """One measured signal's carried samples (the last three stamps and values, for the
-    differences across ticks) and its transform sums."""
-
-    __slots__ = ("S", "restarted", "start", "t", "x")
-
-    def __init__(self, channels: int) -> None:
-        self.t = np.empty(0)
-        self.x = np.empty(0)
-        self.S = np.zeros((channels, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
-        self.start = 0.0  # the first stamp of a run (after a gap), s ...
-        self.restarted = False  # ... just set
-
-    def take(
-        self, t: np.ndarray, x: np.ndarray, tk: float, gap: float, keep: int
-    ) -> tuple[np.ndarray, np.ndarray] | None:
-        """The carried and new samples up to ``tk`` (s) after the last gap longer than ``gap``
-        (s), or None when fewer than ``keep`` + 1; the last ``keep`` are carried on."""
-        last = self.t[-1] if self.t.size else -math.inf
-        lo = int(np.searchsorted(t, last, side="right"))
-        hi = int(np.searchsorted(t, tk, side="right"))
-        if hi <= lo:
-            return None
-        tt = np.concatenate((self.t, t[lo:hi]))
-        xx = np.concatenate((self.x, x[lo:hi]))
-        if not self.t.size:
-            self.start, self.restarted = float(tt[0]), True
-        dt = np.diff(tt)
-        if dt.size and float(dt.max()) > gap:
-            i = int(np.flatnonzero(dt > gap)[-1]) + 1
-            tt, xx = tt[i:], xx[i:]
-            self.start, self.restarted = float(tt[0]), True
-        self.t, self.x = tt[-keep:], xx[-keep:]
-        if tt.size <= keep:
-            return None
-        return tt, xx
-
-    def clear(self) -> None:
-        self.t = np.empty(0)
-        self.x = np.empty(0)
-        self.S[:] = 0.0
-        self.start, self.restarted = 0.0, False
-
-
 class Identifier:
     """The online estimator (module doc): feed it the α (and q) samples and the filtered state
     at each tick; it keeps the recursive transform sums, weighted by their age in pitch cycles."""
@@ -252,11 +193,11 @@ class Identifier:
         self._h = [0.0, 0.0]  # the sample steps of α and q, s
         self._misfit: float | None = None  # the running mean of the fit's relative misfit
         self._cov: np.ndarray | None = None  # the running mean of the covariance
-        self._alpha = _Signal(10)
+        self._alpha = SignalSums(10)
         self._af = np.empty(0)  # the fused α of the carried samples, rad
         self._af_t = -math.inf  # the stamp of the last fused one, s
         self._af_in = (0.0, 0.0)  # q (rad/s) and α (rad) there
-        self._q = _Signal(2)
+        self._q = SignalSums(2)
         self._w2 = np.zeros(_W2_TERMS.size)  # Σ (k₁w)² e^(ψ(2β + m)): the stiffness's noise
         self._noise = np.zeros(2)  # Σw (Δ³α)², Σw
         self._q_noise = np.zeros(2)  # Σw (Δ³q)², Σw
@@ -366,7 +307,7 @@ class Identifier:
             return 1
         return max(1, min(_CADENCE_MAX, int(0.5 * math.pi / per_tick)))
 
-    def _restart(self, sig: _Signal) -> None:
+    def _restart(self, sig: SignalSums) -> None:
         """When a signal (re)started (its first samples, or after a gap): both sums start again
         from its first stamp, so that every term of an equation covers the same stamps."""
         if sig.restarted:
@@ -407,8 +348,8 @@ class Identifier:
         of Eq 2 with the measured q; ω_c = :data:`_CROSSOVER` √c_file) at the stamps ``T`` of
         the α samples ``A``: in the band of the pitch oscillation it is the integrated gyro, the
         vane's noise reduced by ω_c/ω (module doc). Gravity's g cos γ/V is left out: it only
-        offsets α_f by a slowly varying trim (the trim moment's column takes it). Trapezoidal
-        input, no lag."""
+        offsets α_f by a slowly varying trim (the trim moment's column takes it). Tustin's rule
+        prewarped at the file's frequency (:func:`.identify_fit.tustin_low_pass`)."""
         carried = int(np.searchsorted(T, self._af_t, side="right"))
         old = self._af[self._af.size - carried :] if carried else self._af[:0]
         Tn, An = T[carried:], A[carried:]
@@ -420,19 +361,10 @@ class Identifier:
             t0, x0, (q0, a0) = T[carried - 1], float(old[-1]), self._af_in
         else:
             t0, x0, q0, a0 = float(Tn[0]), float(An[0]), float(qn[0]), float(An[0])
-        k = a + wc
         inp = qn + wc * An
         prev_inp = np.concatenate(([q0 + wc * a0], inp[:-1]))
         dt = np.diff(np.concatenate(([t0], Tn)))
-        # Tustin's rule prewarped at the pitch frequency ω (the file's, `om`): s → C(1 − z⁻¹)/(1 +
-        # z⁻¹), C = ω/tan(ωΔt/2): exact in gain and phase at ω and at DC (a plain trapezoid
-        # makes α_f (ωΔt)²/12 small in the band, C_mα as much too large, and lags)
-        half = np.minimum(0.5 * om * dt, 1.5)
-        inv_c = np.where(half > 1e-8, np.tan(half) / max(om, 1e-300), 0.5 * dt)  # 1/C
-        lam = (1.0 - k * inv_c) / (1.0 + k * inv_c)
-        u = (inp + prev_inp) * inv_c / (1.0 + k * inv_c)
-        P = np.cumprod(lam)
-        xf = P * (x0 + np.cumsum(u / P))
+        xf = tustin_low_pass(x0, inp, prev_inp, dt, a + wc, om)
         Af = np.concatenate((old, xf))
         self._af, self._af_t, self._af_in = Af[-3:], float(T[-1]), (float(qn[-1]), float(An[-1]))
         return Af
@@ -573,8 +505,8 @@ class Identifier:
         regressors use there (module doc). From the stiffness column's transforms ``S_k``
         (k₁α, or k₁α_f with q) less their least-squares multiple of the trim moment's
         ``S_trim`` (k₁: the window's leak of the mean into the band), Parseval over the κ grid:
-        RMS² = (ωΔκh/π)(Σ|X|²/Q − Σ σ_κ²), Q = Σ(k₁w)²Δt² (the noise power of a transform per
-        unit variance), σ_κ the noise std of that α at κω: σ_n alone; with q the fused α's,
+        :func:`.identify_fit.band_excitation`, Q = Σ(k₁w)²Δt² (the noise power of a transform
+        per unit variance), σ_κ the noise std of that α at κω: σ_n alone; with q the fused α's,
         √(ω_c²σ_n² + σ_q²)/|a + ω_c + iκω| (the complementary filter's response)."""
         Q = float(_W2_TERMS @ self._w2)
         if not Q > 0.0:
@@ -590,14 +522,8 @@ class Identifier:
         else:
             var = np.full(KAPPA.size, noise * noise)
             var1 = noise * noise
-        n_t = float(np.vdot(S_trim, S_trim).real)
-        osc = S_k - (float(np.vdot(S_trim, S_k).real) / n_t) * S_trim if n_t > 0.0 else S_k
-        power = float(np.vdot(osc, osc).real) / Q
-        n_var = float(var.sum())
-        rms2 = om * float(KAPPA[1] - KAPPA[0]) * self._h[0] / math.pi * (power - n_var)
-        if not rms2 > 0.0:
-            return 0.0, Q * n_var
-        return (math.sqrt(rms2 / var1) if var1 > 0.0 else math.inf), Q * n_var
+        band = om * float(KAPPA[1] - KAPPA[0]) * self._h[0] / math.pi
+        return band_excitation(S_k, S_trim, Q, var, var1, band)
 
     def _estimate(self, vk: K.VehicleConstants, with_q: bool) -> Identification:
         sn, snw = self._noise

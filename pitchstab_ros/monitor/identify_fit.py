@@ -10,14 +10,20 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "KAPPA",
     "RAMP",
+    "band_excitation",
     "correlation_of",
     "difference_gain",
     "difference_gain_of",
     "fourier_fit",
+    "tustin_low_pass",
     "window",
 ]
 
+#: multiples of the file's pitch frequency the equations are transformed at (the band where the
+#: oscillation is when the file's C_mα is off by up to a factor 3)
+KAPPA = np.linspace(0.55, 1.8, 26)
 RAMP = 1.0  # γ of the window's rise from now, per radian of phase (:func:`window`)
 _COND_MAX = 1e8
 
@@ -125,3 +131,37 @@ def difference_gain_of(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s2 = np.sinh(0.5 * zs)
     g2 = np.where(small, 1.0, (0.5 * zs) ** 2 / (s2 * s2))
     return g1, g2
+
+
+def tustin_low_pass(
+    x0: float, inp: np.ndarray, prev_inp: np.ndarray, dt: np.ndarray, k: float, omega: float
+) -> np.ndarray:
+    """The samples of ẋ = −kx + u(t) from x0 (rad) for the inputs ``inp`` (their previous ones
+    ``prev_inp``, steps ``dt`` s; k 1/s) by Tustin's rule prewarped at ``omega`` (rad/s):
+    s → C(1 − z⁻¹)/(1 + z⁻¹), C = ω/tan(ωΔt/2), exact in gain and phase at ω and at DC (a plain
+    trapezoid makes the integral (ωΔt)²/12 small in the band)."""
+    half = np.minimum(0.5 * omega * dt, 1.5)
+    inv_c = np.where(half > 1e-8, np.tan(half) / max(omega, 1e-300), 0.5 * dt)  # 1/C
+    lam = (1.0 - k * inv_c) / (1.0 + k * inv_c)
+    u = (inp + prev_inp) * inv_c / (1.0 + k * inv_c)
+    P = np.cumprod(lam)
+    return P * (x0 + np.cumsum(u / P))
+
+
+def band_excitation(
+    S_k: np.ndarray, S_trim: np.ndarray, Q: float, var: np.ndarray, var1: float, band: float
+) -> tuple[float, float]:
+    """(excitation, expected noise power Σ_κ E|N(κ)|²) of a column's transforms ``S_k`` (nκ):
+    less their least-squares multiple of the trim's ``S_trim`` (the window's leak of the mean
+    into the band), RMS² = band·(Σ|X|²/Q − Σ var) by Parseval over the κ grid (band = ωΔκh/π,
+    h the sample step, s; Q = Σ(fw)²Δt² the noise power of a transform per unit variance),
+    divided by the noise variance ``var1`` at κ = 1; ``var`` (nκ) the noise's per-sample
+    variance at κω."""
+    n_t = float(np.vdot(S_trim, S_trim).real)
+    osc = S_k - (float(np.vdot(S_trim, S_k).real) / n_t) * S_trim if n_t > 0.0 else S_k
+    power = float(np.vdot(osc, osc).real) / Q
+    n_var = float(np.sum(var))
+    rms2 = band * (power - n_var)
+    if not rms2 > 0.0:
+        return 0.0, Q * n_var
+    return (float(np.sqrt(rms2 / var1)) if var1 > 0.0 else float("inf")), Q * n_var

@@ -1,0 +1,84 @@
+"""The measured signals' side of the in-flight identification (:mod:`.identify`): the factors of
+the equation error at a tick's filtered state, and one signal's carried samples with its
+transform sums.
+
+Stated in docs/equations.md, "In-flight identification". Pure numpy and the physics kernels'
+vehicle constants.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pitchstab_ros.physics import kernels as K  # noqa: N812
+
+from .identify_fit import _RAMP_TERMS, KAPPA
+
+__all__ = ["SignalSums", "ratio_of", "tick_coefficients"]
+
+
+def ratio_of(vk: K.VehicleConstants) -> float:
+    """r = C_mq/(C_mq + C_mα̇) of a vehicle (1 when the sum is 0)."""
+    d = vk.Cm_q + vk.Cm_alphadot
+    return vk.Cm_q / d if d != 0.0 else 1.0
+
+
+def tick_coefficients(vk: K.VehicleConstants, state: tuple[float, ...]) -> np.ndarray:
+    """(b₀, c₀, (hσ/L)ρV², hσρV, the C_mq part of c per D, hσρV·a) at a tick's filtered state
+    (V, V̇, V̈, ρ, l₁, l₂, T, Ṫ, T̈; SI, l₁ = d ln ρ/dt): the factors of the equation error
+    (module doc; Eqs 5, 6 and §2's a)."""
+    V, Vd, _Vdd, rho, l1, _l2, T, Td, _Tdd = state
+    h = vk.S / (2.0 * vk.m)
+    hs = h * vk.sigma
+    mV = vk.m * V
+    a = vk.A4 * rho * V + T / mV  # Eq 5 without the moment derivatives; §2's a
+    c0 = vk.A4 * rho * (Vd + V * l1) - T * Vd / (mV * V) + Td / mV  # Eq 6, ȧ
+    g = hs * rho * V  # the damping derivative's factor in Eq 5
+    c_q = ratio_of(vk) * (h * hs * vk.CL_alpha * rho * V * V + hs * T / vk.m) * rho  # Eq 6
+    return np.array((a, c0, hs / vk.L * rho * V * V, g, c_q, g * a))
+
+
+class SignalSums:
+    """One measured signal's carried samples (the last three stamps and values, for the
+    differences across ticks) and its transform sums."""
+
+    __slots__ = ("S", "restarted", "start", "t", "x")
+
+    def __init__(self, channels: int) -> None:
+        self.t = np.empty(0)
+        self.x = np.empty(0)
+        self.S = np.zeros((channels, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
+        self.start = 0.0  # the first stamp of a run (after a gap), s ...
+        self.restarted = False  # ... just set
+
+    def take(
+        self, t: np.ndarray, x: np.ndarray, tk: float, gap: float, keep: int
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The carried and new samples up to ``tk`` (s) after the last gap longer than ``gap``
+        (s), or None when fewer than ``keep`` + 1; the last ``keep`` are carried on."""
+        last = self.t[-1] if self.t.size else -math.inf
+        lo = int(np.searchsorted(t, last, side="right"))
+        hi = int(np.searchsorted(t, tk, side="right"))
+        if hi <= lo:
+            return None
+        tt = np.concatenate((self.t, t[lo:hi]))
+        xx = np.concatenate((self.x, x[lo:hi]))
+        if not self.t.size:
+            self.start, self.restarted = float(tt[0]), True
+        dt = np.diff(tt)
+        if dt.size and float(dt.max()) > gap:
+            i = int(np.flatnonzero(dt > gap)[-1]) + 1
+            tt, xx = tt[i:], xx[i:]
+            self.start, self.restarted = float(tt[0]), True
+        self.t, self.x = tt[-keep:], xx[-keep:]
+        if tt.size <= keep:
+            return None
+        return tt, xx
+
+    def clear(self) -> None:
+        self.t = np.empty(0)
+        self.x = np.empty(0)
+        self.S[:] = 0.0
+        self.start, self.restarted = 0.0, False
