@@ -31,7 +31,7 @@ Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
     The sandwich G⁻¹BG⁻¹ of :func:`.identify_fit.fourier_fit`: the transforms' correlation over κ
     (:func:`.identify_fit.correlation_of`) times the equation error's spectrum, or, where
     larger, the residuals' own products over neighbouring κ (Bartlett), averaged over the last
-    updates. With q the normal matrix G has the fused α's expected noise power in the stiffness
+    updates without q (with q it is steady enough as it is). With q the normal matrix G has the fused α's expected noise power in the stiffness
     column taken out (errors in the variables; :meth:`Identifier._excitation`).
 
 Impulses
@@ -98,7 +98,7 @@ _NOISE_D3 = 20.0  # var of the third difference of white noise / its variance
 _CROSSOVER = 0.2  # the fused α's crossover from the vane to the gyro, in units of √c_file
 _JUMP = 10.0  # a misfit this many times its running mean restarts the sums ...
 _MISFIT_RATE = 0.1  # ... a mean over about 10 updates
-_COV_RATE = 0.3  # the covariance's running mean over about 3 updates
+_COV_RATE = 0.3  # the covariance's running mean over about 3 updates (without q)
 _MISFIT_FLOOR = 1e-4  # (a misfit of 1 % of the equation's amplitude at least)
 _KICK = 8.0  # a second difference of q beyond this many RMS of the past ones is a kick
 _LAG_WIDTHS = 8.0  # the residuals' correlation is taken over this many forgetting rates of κ
@@ -559,10 +559,14 @@ class Identifier:
         theta, cov, _cond = fit
         if not with_q and self._jumped(y, phi @ theta):
             return base
-        # the sandwich's own scatter from update to update is large (few degrees of freedom):
-        # its running mean over the last updates (reset with the sums)
-        prev = self._cov
-        self._cov = cov = cov if prev is None else prev + _COV_RATE * (cov - prev)
+        # without q the sandwich's own scatter from update to update is large (few degrees of
+        # freedom; σ moves by 20-34 % per update): its running mean over the last updates (reset
+        # with the sums). With q it moves by 5-10 % (the gyro's white noise dominates the
+        # equation error) and a mean would only lag the bounds' growth as the oscillation decays
+        # into the noise (at half the variance on the slender re-entry's last second)
+        if not with_q:
+            prev = self._cov
+            self._cov = cov = cov if prev is None else prev + _COV_RATE * (cov - prev)
         sa, sd = math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])
         converged = all(known(vk, float(theta[0]), sa, sd))
         return Identification(
