@@ -31,8 +31,9 @@ Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
     The sandwich G⁻¹BG⁻¹ of :func:`.identify_fit.fourier_fit`: the transforms' correlation over κ
     (:func:`.identify_fit.correlation_of`) times the equation error's spectrum, or, where
     larger, the residuals' own products over neighbouring κ (Bartlett), averaged over the last
-    updates without q (with q it is steady enough as it is). With q the normal matrix G has the fused α's expected noise power in the stiffness
-    column taken out (errors in the variables; :meth:`Identifier._excitation`).
+    updates without q (with q it is steady enough as it is). With q the normal matrix G has
+    the fused α's expected noise power in the stiffness column taken out (errors in the
+    variables; :meth:`Identifier._excitation`).
 
 Impulses
     A step of q (a pitch kick) is left out of every term (:data:`_KICK`); without q, a jump of the
