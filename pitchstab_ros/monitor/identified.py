@@ -8,11 +8,11 @@ With ``identification.enabled`` (and the alpha input), each assessed tick
        ``identification.debounce_s``; a bound is √(σ² + floor²), σ from the identified
        derivative's, the floor the linear theory's own error (gravity, the nonlinear terms and
        the filtered state enter the equation error too): :data:`FREQUENCY_FLOOR` of c and
-       :data:`DAMPING_FLOOR` of the damping ratio (:data:`FREQUENCY_FLOOR_Q`,
-       :data:`DAMPING_FLOOR_Q` with the measured q: the moment equation holds as it is). Each
-       derivative is tested once it is known to
-       its convergence tolerance (:func:`.identify.known`). The message names the derivative
-       and gives both values;
+       :data:`DAMPING_FLOOR` of the damping ratio; with the measured q the moment equation
+       holds as it is and only the filtered state's error remains, :data:`FREQUENCY_FLOOR_Q`
+       (1 %) of c and of the damping derivative's term of b. Each derivative is tested once it
+       is known to its convergence tolerance (:func:`.identify.known`). The message names the
+       derivative and gives both values;
     3. once converged, forecasts again with the identified vehicle (the forecast functions of
        :mod:`.forecast`, the rules of :mod:`.verdict` with their own hysteresis), and the level is
        the more severe of the two (the identified one's message then starts "Identified
@@ -35,7 +35,6 @@ from .verdict import Conditions, GrowthDebounce, LevelHold
 
 __all__ = [
     "DAMPING_FLOOR",
-    "DAMPING_FLOOR_Q",
     "FREQUENCY_FLOOR",
     "FREQUENCY_FLOOR_Q",
     "NO_IDENTIFICATION",
@@ -49,9 +48,9 @@ NO_IDENTIFICATION: dict[str, object] = {}
 FREQUENCY_FLOOR = 0.05  # ε_c: relative error of c the linear theory allows itself ...
 DAMPING_FLOOR = 0.005  # ... and ε_ζ, of the damping ratio (b is compared to 2ε_ζ√c)
 # With the measured q the moment equation (Eq 3) is fitted as it stands: the floors are the
-# filtered state's errors only (ρ, V to about 1 %).
+# filtered state's errors only (ρ, V to about 1 %), which scale both derivatives' terms: 1 % of
+# c and of the damping derivative's term g_b|D_file| of b.
 FREQUENCY_FLOOR_Q = 0.01
-DAMPING_FLOOR_Q = 0.001
 
 
 def mismatch_of(
@@ -61,7 +60,8 @@ def mismatch_of(
     damping differs from the file's by more than ``k_sigma`` bounds at the state ``st``, or
     None (module doc). A derivative is tested once it is known to its tolerance
     (:func:`.identify.known`): z_c = |Δc|/√(σ_c² + (ε_c c)²) from C_mα,
-    z_b = |Δb|/√(σ_b² + (2ε_ζ√c)²) from C_mq + C_mα̇ (Eqs 5, 6: Δc = (V/L)²μσ ΔC_mα,
+    z_b = |Δb|/√(σ_b² + floor_b²) from C_mq + C_mα̇ (floor_b = 2ε_ζ√c, with q 1 % of
+    (V/L)μσ|D_file|) (Eqs 5, 6: Δc = (V/L)²μσ ΔC_mα,
     Δb = (V/L)μσ ΔD)."""
     if not ident.identifiable:
         return None
@@ -70,13 +70,14 @@ def mismatch_of(
     g_b = hs * st.rho * st.V  # db/d(−D), 1/s
     c_f = abs(g_c * vk.Cm_alpha)
     d_f = vk.Cm_q + vk.Cm_alphadot
-    e_c, e_z = (FREQUENCY_FLOOR_Q, DAMPING_FLOOR_Q) if ident.pitch_rate else (
-        FREQUENCY_FLOOR, DAMPING_FLOOR)  # fmt: skip
+    if ident.pitch_rate:
+        e_c, floor_b = FREQUENCY_FLOOR_Q, FREQUENCY_FLOOR_Q * g_b * abs(d_f)
+    else:
+        e_c, floor_b = FREQUENCY_FLOOR, 2.0 * DAMPING_FLOOR * math.sqrt(c_f)
     tests = (
         ("C_m_alpha", ident.Cm_alpha, ident.sigma_Cm_alpha, vk.Cm_alpha, g_c, e_c * c_f),
-        ("C_m_q + C_m_alphadot", ident.Cm_damping, ident.sigma_Cm_damping, d_f, g_b,
-         2.0 * e_z * math.sqrt(c_f)),
-    )  # fmt: skip
+        ("C_m_q + C_m_alphadot", ident.Cm_damping, ident.sigma_Cm_damping, d_f, g_b, floor_b),
+    )
     worst = None
     for ok, (label, x, sx, f, g, floor) in zip(
         known(vk, ident.Cm_alpha, ident.sigma_Cm_alpha, ident.sigma_Cm_damping), tests, strict=True
