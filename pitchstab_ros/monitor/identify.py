@@ -10,11 +10,13 @@ Equation error
     nuisance (the trim that gravity gives α). With the measured pitch rate q, the moment
     equation (Eq 3) itself: q̇ = (hσ/L)ρV² (C_mα α_f + C_m0) + hσρV D (q − (1 − r) a α_f),
     a = A₄ρV + T/(mV) (γ̇ = aα, §2), C_m0 a nuisance trim moment, α_f the measured α through a
-    complementary filter with the integrated q (:meth:`Identifier._fused`).
+    complementary filter with the integrated q (:meth:`Identifier._fused`; Tustin's rule
+    prewarped at the file's pitch frequency).
 
 Recursive Fourier-transform regression (Morelli, AIAA-99-4043)
     Each term of the equation, sampled on its own signal's stamps (derivatives by central
-    differences, their gain in the band corrected; the state interpolated linearly between the
+    differences, their gain on each of the sums' exponentials undone as the samples are added,
+    :func:`.identify_fit.difference_gain_of`; the state interpolated linearly between the
     updates), is transformed with the test functions exp(−iκφ) at :data:`KAPPA` multiples κ of
     the vehicle file's pitch phase φ = ∫√c dt (a chirp that follows the file's frequency along
     the flight), weighted by the window of :func:`.identify_fit.window`: forgetting f^(age in
@@ -29,15 +31,19 @@ Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
     The sandwich G⁻¹BG⁻¹ of :func:`.identify_fit.fourier_fit`: the transforms' correlation over κ
     (:func:`.identify_fit.correlation_of`) times the equation error's spectrum, or, where
     larger, the residuals' own products over neighbouring κ (Bartlett), averaged over the last
-    updates.
+    updates without q (with q it is steady enough as it is). With q the normal matrix G has
+    the fused α's expected noise power in the stiffness column taken out (errors in the
+    variables; :meth:`Identifier._excitation`).
 
 Impulses
     A step of q (a pitch kick) is left out of every term (:data:`_KICK`); without q, a jump of the
     fit's misfit (:data:`_JUMP`) starts the sums again.
 
 Identifiability (``identification.min_excitation``)
-    The excitation is the RMS of α about its mean over the memory (the same forgetting) divided
-    by the α noise σ_n (from the third differences of α, var Δ³n = 20σ_n²). Nothing is
+    The excitation is the RMS of α's oscillation in the band of the transforms over the memory,
+    weighted as the stiffness column weights it (the trim and the noise's own share taken out),
+    divided by the per-sample noise of the α that column uses: the α noise σ_n (from the third
+    differences of α, var Δ³n = 20σ_n²), with q the fused α's at the pitch frequency. Nothing is
     identified (``identifiable`` false, NaN values) below ``min_excitation``, with less than one
     pitch cycle of data in the memory, or with G ill-conditioned (condition number of the
     column-scaled G above 1e8). ``converged``: identifiable, σ(C_mα) below 5 % of |C_mα| and
@@ -56,8 +62,19 @@ import numpy as np
 
 from pitchstab_ros.physics import kernels as K  # noqa: N812
 
-from .identify_fit import _RAMP_TERMS, correlation_of, difference_gain, fourier_fit, window
+from .identify_fit import (
+    _RAMP_TERMS,
+    KAPPA,
+    band_excitation,
+    correlation_of,
+    difference_gain,
+    difference_gain_of,
+    fourier_fit,
+    tustin_low_pass,
+    window,
+)
 from .identify_fit import RAMP as _RAMP
+from .identify_signal import SignalSums, ratio_of, tick_coefficients
 
 __all__ = [
     "IDENTIFICATION_LABELS",
@@ -74,9 +91,6 @@ __all__ = [
 
 _NAN = math.nan
 _TWO_PI = 2.0 * math.pi
-#: multiples of the file's pitch frequency the equations are transformed at (the band where the
-#: oscillation is when the file's C_mα is off by up to a factor 3)
-KAPPA = np.linspace(0.55, 1.8, 26)
 _CADENCE_MAX = 5  # the estimator is updated at least every this many ticks
 _GAP_CYCLES = 0.1  # a gap in a signal longer than this fraction of a pitch period restarts it
 _CONV_CM_ALPHA = 0.05  # converged: σ(C_mα) below this fraction of |C_mα| ...
@@ -85,10 +99,11 @@ _NOISE_D3 = 20.0  # var of the third difference of white noise / its variance
 _CROSSOVER = 0.2  # the fused α's crossover from the vane to the gyro, in units of √c_file
 _JUMP = 10.0  # a misfit this many times its running mean restarts the sums ...
 _MISFIT_RATE = 0.1  # ... a mean over about 10 updates
-_COV_RATE = 0.3  # the covariance's running mean over about 3 updates
+_COV_RATE = 0.3  # the covariance's running mean over about 3 updates (without q)
 _MISFIT_FLOOR = 1e-4  # (a misfit of 1 % of the equation's amplitude at least)
 _KICK = 8.0  # a second difference of q beyond this many RMS of the past ones is a kick
 _LAG_WIDTHS = 8.0  # the residuals' correlation is taken over this many forgetting rates of κ
+_W2_TERMS = np.array([1.0, -6.0, 15.0, -20.0, 15.0, -6.0, 1.0])  # (1 − x)⁶: the window²
 _ZETA_SHAPE = 0.05  # the damping ratio of the noise shape without q (keeps it finite at κ = 1)
 
 # Contract for ground tools: add at the end, never rename or reorder (docs/interface.md).
@@ -163,71 +178,6 @@ def identified_constants(vk: K.VehicleConstants, ident: Identification) -> K.Veh
     )
 
 
-def ratio_of(vk: K.VehicleConstants) -> float:
-    """r = C_mq/(C_mq + C_mα̇) of a vehicle (1 when the sum is 0)."""
-    d = vk.Cm_q + vk.Cm_alphadot
-    return vk.Cm_q / d if d != 0.0 else 1.0
-
-
-def tick_coefficients(vk: K.VehicleConstants, state: tuple[float, ...]) -> np.ndarray:
-    """(b₀, c₀, (hσ/L)ρV², hσρV, the C_mq part of c per D, hσρV·a) at a tick's filtered state
-    (V, V̇, V̈, ρ, l₁, l₂, T, Ṫ, T̈; SI, l₁ = d ln ρ/dt): the factors of the equation error
-    (module doc; Eqs 5, 6 and §2's a)."""
-    V, Vd, _Vdd, rho, l1, _l2, T, Td, _Tdd = state
-    h = vk.S / (2.0 * vk.m)
-    hs = h * vk.sigma
-    mV = vk.m * V
-    a = vk.A4 * rho * V + T / mV  # Eq 5 without the moment derivatives; §2's a
-    c0 = vk.A4 * rho * (Vd + V * l1) - T * Vd / (mV * V) + Td / mV  # Eq 6, ȧ
-    g = hs * rho * V  # the damping derivative's factor in Eq 5
-    c_q = ratio_of(vk) * (h * hs * vk.CL_alpha * rho * V * V + hs * T / vk.m) * rho  # Eq 6
-    return np.array((a, c0, hs / vk.L * rho * V * V, g, c_q, g * a))
-
-
-class _Signal:
-    """One measured signal's carried samples (the last three stamps and values, for the
-    differences across ticks) and its transform sums."""
-
-    __slots__ = ("S", "restarted", "start", "t", "x")
-
-    def __init__(self, channels: int) -> None:
-        self.t = np.empty(0)
-        self.x = np.empty(0)
-        self.S = np.zeros((channels, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
-        self.start = 0.0  # the first stamp of a run (after a gap), s ...
-        self.restarted = False  # ... just set
-
-    def take(
-        self, t: np.ndarray, x: np.ndarray, tk: float, gap: float, keep: int
-    ) -> tuple[np.ndarray, np.ndarray] | None:
-        """The carried and new samples up to ``tk`` (s) after the last gap longer than ``gap``
-        (s), or None when fewer than ``keep`` + 1; the last ``keep`` are carried on."""
-        last = self.t[-1] if self.t.size else -math.inf
-        lo = int(np.searchsorted(t, last, side="right"))
-        hi = int(np.searchsorted(t, tk, side="right"))
-        if hi <= lo:
-            return None
-        tt = np.concatenate((self.t, t[lo:hi]))
-        xx = np.concatenate((self.x, x[lo:hi]))
-        if not self.t.size:
-            self.start, self.restarted = float(tt[0]), True
-        dt = np.diff(tt)
-        if dt.size and float(dt.max()) > gap:
-            i = int(np.flatnonzero(dt > gap)[-1]) + 1
-            tt, xx = tt[i:], xx[i:]
-            self.start, self.restarted = float(tt[0]), True
-        self.t, self.x = tt[-keep:], xx[-keep:]
-        if tt.size <= keep:
-            return None
-        return tt, xx
-
-    def clear(self) -> None:
-        self.t = np.empty(0)
-        self.x = np.empty(0)
-        self.S[:] = 0.0
-        self.start, self.restarted = 0.0, False
-
-
 class Identifier:
     """The online estimator (module doc): feed it the α (and q) samples and the filtered state
     at each tick; it keeps the recursive transform sums, weighted by their age in pitch cycles."""
@@ -244,12 +194,12 @@ class Identifier:
         self._h = [0.0, 0.0]  # the sample steps of α and q, s
         self._misfit: float | None = None  # the running mean of the fit's relative misfit
         self._cov: np.ndarray | None = None  # the running mean of the covariance
-        self._alpha = _Signal(10)
+        self._alpha = SignalSums(10)
         self._af = np.empty(0)  # the fused α of the carried samples, rad
         self._af_t = -math.inf  # the stamp of the last fused one, s
         self._af_in = (0.0, 0.0)  # q (rad/s) and α (rad) there
-        self._q = _Signal(2)
-        self._moments = np.zeros(3)  # Σw, Σwα, Σwα² (the forgetting's weights)
+        self._q = SignalSums(2)
+        self._w2 = np.zeros(_W2_TERMS.size)  # Σ (k₁w)² e^(ψ(2β + m)): the stiffness's noise
         self._noise = np.zeros(2)  # Σw (Δ³α)², Σw
         self._q_noise = np.zeros(2)  # Σw (Δ³q)², Σw
         self._q_d2 = np.zeros(2)  # Σw (Δ²q)², Σw: the kick detector's scale
@@ -273,6 +223,7 @@ class Identifier:
             rates = self._beta + _RAMP * np.arange(_RAMP_TERMS.size)
             self._s = (rates[None, :] - 1j * KAPPA[:, None]).ravel()
             self._rates, self._minus_i_kappa = rates, -1j * KAPPA
+            self._rates2 = 2.0 * self._beta + _RAMP * np.arange(_W2_TERMS.size)  # of the window²
             self._bands: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
 
     def _band(self, cycles: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -331,7 +282,7 @@ class Identifier:
             self._alpha.S *= rot
             self._q.S *= rot
             decay = math.exp(-self._beta * dphi)
-            self._moments *= decay
+            self._w2 *= np.exp(-dphi * self._rates2)
             self._noise *= decay
             self._q_noise *= decay
             self._q_d2 *= decay
@@ -357,7 +308,7 @@ class Identifier:
             return 1
         return max(1, min(_CADENCE_MAX, int(0.5 * math.pi / per_tick)))
 
-    def _restart(self, sig: _Signal) -> None:
+    def _restart(self, sig: SignalSums) -> None:
         """When a signal (re)started (its first samples, or after a gap): both sums start again
         from its first stamp, so that every term of an equation covers the same stamps."""
         if sig.restarted:
@@ -365,13 +316,17 @@ class Identifier:
             if self._start is None or sig.start > self._start:
                 if self._start is not None:
                     self._alpha.S[:] = 0.0
+                    self._w2[:] = 0.0
                     self._q.S[:] = 0.0
                     self._cov = None
                 self._start = sig.start
 
-    def _weights(self, tt: np.ndarray, span: np.ndarray, tk: float, om: float) -> np.ndarray:
+    def _weights(
+        self, tt: np.ndarray, span: np.ndarray, tk: float, om: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The test functions times the forgetting, the trapezoid weights and the rise of the
-        window from the start of the data (:func:`window`'s ramp the other way), n × nκ."""
+        window from the start of the data (:func:`window`'s ramp the other way), n × nκ, and
+        the trapezoid weights times that rise (s), n."""
         psi = (tt - tk) * om  # phase relative to the tick, rad (<= 0)
         w = 0.5 * span
         u = (tt - self._start) * (om * _RAMP)  # the phase since the start, in ramp units
@@ -380,15 +335,22 @@ class Identifier:
         # exp(ψ(β_j − iκ)) as exp(−iκψ)·(exp(β_jψ)·w): one complex exponential per κ
         E = np.exp(np.multiply.outer(psi, self._minus_i_kappa))
         R = np.exp(np.multiply.outer(psi, self._rates)) * w[:, None]
-        return (E[:, :, None] * R[:, None, :]).reshape(psi.size, -1)
+        return (E[:, :, None] * R[:, None, :]).reshape(psi.size, -1), w
+
+    def _gains(self, om: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """The inverse gains of the central first and second differences on each of the sums'
+        exponentials e^(ψs) (ψ = om (t − tk), the window's four terms times e^(−iκψ)), sample
+        step ``h`` (s) and phase rate ``om`` (rad/s) of this update (:func:`difference_gain_of`):
+        the sums of the differenced terms are multiplied by them as they are added."""
+        return difference_gain_of(self._s * (om * h))
 
     def _fused(self, T, A, q, a, om) -> np.ndarray:
         """α through the complementary filter α̇_f = q − aα_f + ω_c(α − α_f) (the kinematics
         of Eq 2 with the measured q; ω_c = :data:`_CROSSOVER` √c_file) at the stamps ``T`` of
         the α samples ``A``: in the band of the pitch oscillation it is the integrated gyro, the
         vane's noise reduced by ω_c/ω (module doc). Gravity's g cos γ/V is left out: it only
-        offsets α_f by a slowly varying trim (the trim moment's column takes it). Trapezoidal
-        input, no lag."""
+        offsets α_f by a slowly varying trim (the trim moment's column takes it). Tustin's rule
+        prewarped at the file's frequency (:func:`.identify_fit.tustin_low_pass`)."""
         carried = int(np.searchsorted(T, self._af_t, side="right"))
         old = self._af[self._af.size - carried :] if carried else self._af[:0]
         Tn, An = T[carried:], A[carried:]
@@ -400,14 +362,10 @@ class Identifier:
             t0, x0, (q0, a0) = T[carried - 1], float(old[-1]), self._af_in
         else:
             t0, x0, q0, a0 = float(Tn[0]), float(An[0]), float(qn[0]), float(An[0])
-        k = a + wc
         inp = qn + wc * An
         prev_inp = np.concatenate(([q0 + wc * a0], inp[:-1]))
         dt = np.diff(np.concatenate(([t0], Tn)))
-        lam = np.exp(-k * dt)
-        u = 0.5 * (inp + prev_inp) * ((1.0 - lam) / k if k > 0.0 else dt)
-        P = np.cumprod(lam)
-        xf = P * (x0 + np.cumsum(u / P))
+        xf = tustin_low_pass(x0, inp, prev_inp, dt, a + wc, om)
         Af = np.concatenate((old, xf))
         self._af, self._af_t, self._af_in = Af[-3:], float(T[-1]), (float(qn[-1]), float(An[-1]))
         return Af
@@ -446,10 +404,15 @@ class Identifier:
         X[4] = ga * af  # the moment equation's C_mα̇ γ̇ (times −(1 − r))
         X[5] = k1  # trim moment C_m0
         X[6] = k1 * af  # the moment equation's stiffness, Eq 3
-        W = self._weights(tt, wspan, tk, om)
-        self._alpha.S += X @ W
-        wr = np.exp(self._beta * (tt - tk) * om) * wspan * 0.5
-        self._moments += (wr.sum(), wr @ a, wr @ (a * a))
+        W, w = self._weights(tt, wspan, tk, om)
+        XW = X @ W
+        g1, g2 = self._gains(om, self._h[0])  # the differences' gains in the band, exact
+        XW[0] *= g2
+        XW[2] *= g1
+        XW[7] *= g1
+        self._alpha.S += XW
+        kw = k1 * w
+        self._w2 += (kw * kw) @ np.exp(np.multiply.outer((tt - tk) * om, self._rates2))
         d3 = np.diff(A, 3)
         wn = np.exp(self._beta * (T[3:] - tk) * om)
         self._noise += (wn @ (d3 * d3), wn.sum())
@@ -486,7 +449,9 @@ class Identifier:
         X[0] = (Q[3:] - Q[1:-2]) / span  # q̇, Eq 3
         self._h[1] = 0.5 * float(span.mean())
         X[1] = g * Q[2:-1]  # hσρV q
-        self._q.S += X @ self._weights(tt, wspan, tk, om)
+        XW = X @ self._weights(tt, wspan, tk, om)[0]
+        XW[0] *= self._gains(om, self._h[1])[0]
+        self._q.S += XW
         d3 = np.diff(Q, 3)
         wn = np.exp(self._beta * (T[3:] - tk) * om)
         self._q_noise += (wn @ (d3 * d3), wn.sum())
@@ -525,49 +490,84 @@ class Identifier:
         if typ is not None and mis > _JUMP * typ and mis > _MISFIT_FLOOR:
             self._alpha.S[:] = 0.0
             self._q.S[:] = 0.0
+            self._w2[:] = 0.0
             self._start, self._cycles, self._misfit, self._cov = self._tick_t, 0.0, None, None
             return True
         self._misfit = mis if typ is None else typ + _MISFIT_RATE * (mis - typ)
         return False
 
+    def _excitation(
+        self, S_k: np.ndarray, S_trim: np.ndarray, noise: float, with_q: bool
+    ) -> tuple[float, float]:
+        """(excitation, the expected noise power Σ_κ E|N(κ)|² of the stiffness column): the RMS
+        of the oscillation of α in the band of the transforms over the memory, weighted as the
+        stiffness column weights it (k₁ = (hσ/L)ρV² along the samples), the trim and the
+        noise's own share taken out, divided by the per-sample noise std of the α the
+        regressors use there (module doc). From the stiffness column's transforms ``S_k``
+        (k₁α, or k₁α_f with q) less their least-squares multiple of the trim moment's
+        ``S_trim`` (k₁: the window's leak of the mean into the band), Parseval over the κ grid:
+        :func:`.identify_fit.band_excitation`, Q = Σ(k₁w)²Δt² (the noise power of a transform
+        per unit variance), σ_κ the noise std of that α at κω: σ_n alone; with q the fused α's,
+        √(ω_c²σ_n² + σ_q²)/|a + ω_c + iκω| (the complementary filter's response)."""
+        Q = float(_W2_TERMS @ self._w2)
+        if not Q > 0.0:
+            return 0.0, 0.0
+        om = self._omega
+        if with_q:
+            sq, snq = self._q_noise
+            nq2 = sq / snq / _NOISE_D3 if snq > 0.0 else 0.0
+            wc = _CROSSOVER * om
+            k = (float(self._coef[0]) if self._coef is not None else 0.0) + wc
+            var = (wc * wc * noise * noise + nq2) / (k * k + (KAPPA * om) ** 2)
+            var1 = (wc * wc * noise * noise + nq2) / (k * k + om * om)
+        else:
+            var = np.full(KAPPA.size, noise * noise)
+            var1 = noise * noise
+        band = om * float(KAPPA[1] - KAPPA[0]) * self._h[0] / math.pi
+        return band_excitation(S_k, S_trim, Q, var, var1, band)
+
     def _estimate(self, vk: K.VehicleConstants, with_q: bool) -> Identification:
-        sw, swa, swa2 = self._moments
         sn, snw = self._noise
-        if not (sw > 0.0 and snw > 0.0):
+        if not snw > 0.0:
             return NOT_IDENTIFIED
-        mean = swa / sw
-        rms = math.sqrt(max(0.0, swa2 / sw - mean * mean))
         noise = math.sqrt(sn / snw / _NOISE_D3)
-        excitation = rms / noise if noise > 0.0 else math.inf
+        S = self._alpha.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
+        excitation, n_power = self._excitation(S[6] if with_q else S[1], S[5], noise, with_q)
         cycles = self._cycles
         base = Identification(
             excitation=excitation, cycles=cycles, alpha_noise_std=noise, pitch_rate=with_q
         )
         if not (excitation >= self.min_excitation and cycles >= 1.0):
             return base
-        S = self._alpha.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
         if with_q:
             Sq = self._q.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
             r = ratio_of(vk)
             phi = np.column_stack((S[6], Sq[1] - (1.0 - r) * S[4], S[5]))
-            y = Sq[0] * difference_gain(KAPPA * self._omega, self._h[1])[0]
+            y = Sq[0]
         else:
-            g1, g2 = difference_gain(KAPPA * self._omega, self._h[0])
-            phi = np.column_stack((S[1], g1 * S[2] + S[9], S[3]))
-            y = g2 * S[0] + g1 * S[7] + S[8]
+            phi = np.column_stack((S[1], S[2] + S[9], S[3]))
+            y = S[0] + S[7] + S[8]
         lam = self._noise_shape(vk, with_q, noise)
         lam /= math.sqrt(float(np.mean(lam.real**2 + lam.imag**2)))
         corr, taper, n_real = self._band(cycles)
-        fit = fourier_fit(phi, y, lam[:, None] * corr * lam.conj()[None, :], taper, n_real)
+        gram = None
+        if with_q:  # the fused α's noise in the stiffness column (errors in the variables)
+            gram = np.zeros((3, 3))
+            gram[0, 0] = n_power
+        fit = fourier_fit(phi, y, lam[:, None] * corr * lam.conj()[None, :], taper, n_real, gram)
         if fit is None:
             return base
         theta, cov, _cond = fit
-        if self._jumped(y, phi @ theta):
+        if not with_q and self._jumped(y, phi @ theta):
             return base
-        # the sandwich's own scatter from update to update is large (few degrees of freedom):
-        # its running mean over the last updates (reset with the sums)
-        prev = self._cov
-        self._cov = cov = cov if prev is None else prev + _COV_RATE * (cov - prev)
+        # without q the sandwich's own scatter from update to update is large (few degrees of
+        # freedom; σ moves by 20-34 % per update): its running mean over the last updates (reset
+        # with the sums). With q it moves by 5-10 % (the gyro's white noise dominates the
+        # equation error) and a mean would only lag the bounds' growth as the oscillation decays
+        # into the noise (at half the variance on the slender re-entry's last second)
+        if not with_q:
+            prev = self._cov
+            self._cov = cov = cov if prev is None else prev + _COV_RATE * (cov - prev)
         sa, sd = math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])
         converged = all(known(vk, float(theta[0]), sa, sd))
         return Identification(
