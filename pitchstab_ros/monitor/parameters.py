@@ -543,8 +543,10 @@ _IDENTIFICATION = (
     _p(
         "identification.min_excitation",
         4.0,
-        "identify nothing below this excitation: RMS of alpha about its mean over the memory "
-        "/ the alpha noise (estimated from its third differences) (> 0)",
+        "identify nothing below this excitation: RMS of alpha's oscillation in the band of the "
+        "pitch frequency over the memory (trim and noise share removed) / the noise of the "
+        "alpha used (estimated from its third differences; the fused alpha's with pitch_rate) "
+        "(> 0)",
         "",
         min=0.0,
         min_exclusive=True,
