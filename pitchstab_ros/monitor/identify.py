@@ -37,7 +37,8 @@ Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
 
 Impulses
     A step of q (a pitch kick) is left out of every term (:data:`_KICK`); without q, a jump of the
-    fit's misfit (:data:`_JUMP`) starts the sums again.
+    fit's misfit per residual degree of freedom (:data:`_JUMP`, :meth:`Identifier._jumped`)
+    starts the sums again.
 
 Identifiability (``identification.min_excitation``)
     The excitation is the RMS of α's oscillation in the band of the transforms over the memory,
@@ -192,7 +193,8 @@ class Identifier:
         """Forget everything (a reset)."""
         self._start: float | None = None  # the data's start (s): the window rises from it
         self._h = [0.0, 0.0]  # the sample steps of α and q, s
-        self._misfit: float | None = None  # the running mean of the fit's relative misfit
+        self._misfit: float | None = None  # the running mean of the fit's relative misfit ...
+        self._misfit_n = 0  # ... over this many updates so far
         self._cov: np.ndarray | None = None  # the running mean of the covariance
         self._alpha = SignalSums(10)
         self._af = np.empty(0)  # the fused α of the carried samples, rad
@@ -479,21 +481,31 @@ class Identifier:
             return np.ones(KAPPA.size, dtype=complex)
         return np.where(np.abs(lam) < 1e-3 * top, 1e-3 * top, lam)
 
-    def _jumped(self, y: np.ndarray, fitted: np.ndarray) -> bool:
-        """Whether the fit's relative misfit |y − Φθ|²/|y|² jumped beyond :data:`_JUMP` times its
-        running mean and :data:`_MISFIT_FLOOR` (an impulse the equation does not hold across,
-        e.g. a pitch kick seen in α alone): then every sum starts again from now (the window
-        rises from here) and True."""
+    def _jumped(self, y: np.ndarray, fitted: np.ndarray, n_real: float, p: int) -> bool:
+        """Whether the fit's relative misfit |y − Φθ|²/|y|² per residual degree of freedom (times
+        n/(n − p), n = ``n_real`` independent real equations, p parameters, as the covariance's)
+        jumped beyond :data:`_JUMP` times its running mean and :data:`_MISFIT_FLOOR` (an impulse
+        the equation does not hold across, e.g. a pitch kick seen in α alone): then every sum
+        starts again from now (the window rises from here) and True. With n <= p + 1 (the first
+        cycle or so: the fit all but interpolates the transforms, and a misfit of 2e-5 there
+        made the next update's 3e-4 a jump) the misfit is neither tested nor averaged; the mean
+        is the plain one of its first 1/:data:`_MISFIT_RATE` updates (not the first alone)."""
+        if not n_real > p + 1.0:
+            return False
         v = y - fitted
         mis = float(np.vdot(v, v).real) / max(float(np.vdot(y, y).real), 1e-300)
+        mis *= n_real / (n_real - p)
         typ = self._misfit
         if typ is not None and mis > _JUMP * typ and mis > _MISFIT_FLOOR:
             self._alpha.S[:] = 0.0
             self._q.S[:] = 0.0
             self._w2[:] = 0.0
             self._start, self._cycles, self._misfit, self._cov = self._tick_t, 0.0, None, None
+            self._misfit_n = 0
             return True
-        self._misfit = mis if typ is None else typ + _MISFIT_RATE * (mis - typ)
+        self._misfit_n += 1
+        rate = max(_MISFIT_RATE, 1.0 / self._misfit_n)
+        self._misfit = mis if typ is None else typ + rate * (mis - typ)
         return False
 
     def _excitation(
@@ -558,7 +570,7 @@ class Identifier:
         if fit is None:
             return base
         theta, cov, _cond = fit
-        if not with_q and self._jumped(y, phi @ theta):
+        if not with_q and self._jumped(y, phi @ theta, n_real, phi.shape[1]):
             return base
         # without q the sandwich's own scatter from update to update is large (few degrees of
         # freedom; σ moves by 20-34 % per update): its running mean over the last updates (reset

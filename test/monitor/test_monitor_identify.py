@@ -407,3 +407,29 @@ def test_expected_noise_power_of_the_stiffness_column():
             _exc, power = pair[1]._excitation(S[1][row], S[1][5], 0.002, with_q)
             ratios.append(float(np.vdot(n, n).real) / power)
         assert np.mean(ratios) == pytest.approx(1.0, abs=0.2)
+
+
+def test_misfit_jump_is_per_degree_of_freedom_and_waits_for_them():
+    """The misfit jump's test (without q): with no more independent real equations than
+    parameters + 1 the fit all but interpolates and its misfit is neither tested nor averaged
+    (a near-zero first misfit made the next ordinary one a jump); the misfit is taken per
+    residual degree of freedom, n/(n − p) times |y − Φθ|²/|y|²; the running mean is the plain
+    mean of the first updates; a misfit beyond 10 times it restarts the sums."""
+    idf = Identifier()
+    y = np.ones(26, dtype=complex)
+
+    def jumped(mis, n_real):
+        return idf._jumped(y, y * (1.0 - math.sqrt(mis)), n_real, 3)
+
+    assert not jumped(1e-6, 2.65) and idf._misfit is None
+    assert not jumped(1e-2, 4.0) and idf._misfit is None
+    assert not jumped(1e-3, 6.0)
+    assert idf._misfit == pytest.approx(2e-3)  # 6/(6 − 3) × 1e-3
+    assert not jumped(3e-3, 9.0)
+    assert idf._misfit == pytest.approx(0.5 * (2e-3 + 4.5e-3))  # the plain mean of two
+    idf._alpha.S[:] = 1.0
+    typ = idf._misfit
+    assert not jumped(0.99 * 10.0 * typ * 6.0 / 9.0, 9.0)
+    assert idf._alpha.S.any()
+    assert jumped(10.0 * idf._misfit, 9.0)
+    assert not idf._alpha.S.any() and idf._misfit is None and idf._cycles == 0.0

@@ -54,6 +54,18 @@ def test_reduced_validation(constant_speed, case):
     assert covered >= 8
 
 
+def test_constant_acceleration_alpha_only_is_not_restarted_by_its_first_misfit():
+    """Without q, constant_acceleration with C_m_alpha x0.7, seed 7: caught within 1 true pitch
+    cycle of the first identifiable tick. Its first fit (1.01 cycles, 2.65 independent real
+    equations for 3 parameters) left a misfit of 2.5e-5, the next one's 3.2e-4 was taken for
+    a jump (10 times the mean), the sums started again, the oscillation left in the band (3.0
+    to 3.6 noise stds) stayed under min_excitation and the mismatch came 18 cycles later."""
+    sc = load_scenario("constant_acceleration")
+    traj = sc.simulate()
+    r = vi.fly(sc, traj, CASES["Cm_alpha x0.7"], 7, vi._truth(traj))
+    assert r.mismatch and r.cycles_to_mismatch <= 1.0
+
+
 def test_mismatch_warning_names_the_derivative_and_both_values(constant_speed):
     """C_m_alpha 30 % low in the file: WARN model_mismatch naming C_m_alpha, the identified value
     (near the true -0.6) and the file's (-0.42); the identification fields are filled in, in
