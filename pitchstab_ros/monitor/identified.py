@@ -12,7 +12,8 @@ With ``identification.enabled`` (and the alpha input), each assessed tick
        holds as it is and only the filtered state's error remains, :data:`FREQUENCY_FLOOR_Q`
        (1 %) of c and of the damping derivative's term of b. Each derivative is tested once it
        is known to its convergence tolerance (:func:`.identify.known`). The message names the
-       derivative and gives both values;
+       derivative and gives both values. The label ``damping_resolution`` is the smallest
+       damping error the check could flag now (:func:`damping_resolution`);
     3. once converged, forecasts again with the identified vehicle (the forecast functions of
        :mod:`.forecast`, the rules of :mod:`.verdict` with their own hysteresis), and the level is
        the more severe of the two (the identified one's message then starts "Identified
@@ -39,6 +40,7 @@ __all__ = [
     "FREQUENCY_FLOOR_Q",
     "NO_IDENTIFICATION",
     "IdentificationTrack",
+    "damping_resolution",
     "mismatch_of",
 ]
 
@@ -53,6 +55,38 @@ DAMPING_FLOOR = 0.005  # ... and ε_ζ, of the damping ratio (b is compared to 2
 FREQUENCY_FLOOR_Q = 0.01
 
 
+def _factors(
+    ident: Identification, vk: K.VehicleConstants, st: State
+) -> tuple[float, float, float, float, float]:
+    """(g_c 1/s², g_b 1/s, c_file 1/s², relative floor ε_c of c, floor_b 1/s of b) of the model
+    check at the state ``st`` (:func:`mismatch_of`)."""
+    hs = vk.S / (2.0 * vk.m) * vk.sigma
+    g_c = hs / vk.L * st.rho * st.V * st.V  # dc/d(−C_mα), 1/s²
+    g_b = hs * st.rho * st.V  # db/d(−D), 1/s
+    c_f = abs(g_c * vk.Cm_alpha)
+    if ident.pitch_rate:
+        return (
+            g_c,
+            g_b,
+            c_f,
+            FREQUENCY_FLOOR_Q,
+            FREQUENCY_FLOOR_Q * g_b * abs(vk.Cm_q + vk.Cm_alphadot),
+        )
+    return g_c, g_b, c_f, FREQUENCY_FLOOR, 2.0 * DAMPING_FLOOR * math.sqrt(c_f)
+
+
+def damping_resolution(
+    ident: Identification, vk: K.VehicleConstants, st: State, k_sigma: float
+) -> float:
+    """The smallest |Δ(C_mq + C_mα̇)| (1/rad, L/V convention) the model check could flag now:
+    ``k_sigma`` √(σ_D² + (floor_b/g_b)²) (:func:`mismatch_of`: z_b = g_b|ΔD|/√((g_bσ_D)² +
+    floor_b²) > k_sigma); NaN when not identifiable (the data cannot resolve an error)."""
+    if not ident.identifiable:
+        return _NAN
+    _g_c, g_b, _c_f, _e_c, floor_b = _factors(ident, vk, st)
+    return k_sigma * math.hypot(ident.sigma_Cm_damping, floor_b / g_b)
+
+
 def mismatch_of(
     ident: Identification, vk: K.VehicleConstants, st: State, k_sigma: float
 ) -> tuple[str, float, float, float, float] | None:
@@ -65,15 +99,8 @@ def mismatch_of(
     Δb = (V/L)μσ ΔD)."""
     if not ident.identifiable:
         return None
-    hs = vk.S / (2.0 * vk.m) * vk.sigma
-    g_c = hs / vk.L * st.rho * st.V * st.V  # dc/d(−C_mα), 1/s²
-    g_b = hs * st.rho * st.V  # db/d(−D), 1/s
-    c_f = abs(g_c * vk.Cm_alpha)
+    g_c, g_b, c_f, e_c, floor_b = _factors(ident, vk, st)
     d_f = vk.Cm_q + vk.Cm_alphadot
-    if ident.pitch_rate:
-        e_c, floor_b = FREQUENCY_FLOOR_Q, FREQUENCY_FLOOR_Q * g_b * abs(d_f)
-    else:
-        e_c, floor_b = FREQUENCY_FLOOR, 2.0 * DAMPING_FLOOR * math.sqrt(c_f)
     tests = (
         ("C_m_alpha", ident.Cm_alpha, ident.sigma_Cm_alpha, vk.Cm_alpha, g_c, e_c * c_f),
         ("C_m_q + C_m_alphadot", ident.Cm_damping, ident.sigma_Cm_damping, d_f, g_b, floor_b),
@@ -128,7 +155,8 @@ class IdentificationTrack:
         regime, gamma0, rho0, beta, wn = frame
         state = (st.V, st.V_d, st.V_dd, st.rho, st.l1, st.l2, st.T, st.T_d, st.T_dd)
         ident = idf.update(alpha[0], alpha[1], tk, state, vk, wn, q)
-        worst = mismatch_of(ident, vk, st, cfg.ident_k_sigma)  # type: ignore[attr-defined]
+        k_sigma = cfg.ident_k_sigma  # type: ignore[attr-defined]
+        worst = mismatch_of(ident, vk, st, k_sigma)
         raw = worst is not None
         if raw != self.mismatch:
             if self._since is None:
@@ -164,7 +192,9 @@ class IdentificationTrack:
         extra = {
             "identified": bool(ident.converged),
             "critical_altitude_identified_m": y_id,
-            "identification": tuple(ident.vector(self.mismatch)),
+            "identification": tuple(
+                ident.vector(self.mismatch, damping_resolution(ident, vk, st, k_sigma))
+            ),
         }
         return (level, reason, message, held), extra
 

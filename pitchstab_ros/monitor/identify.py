@@ -120,6 +120,7 @@ IDENTIFICATION_LABELS: tuple[str, ...] = (
     "alpha_noise_std",
     "model_mismatch",
     "pitch_rate_used",
+    "damping_resolution",
 )
 
 
@@ -141,10 +142,10 @@ class Identification(NamedTuple):
     covariance: tuple[float, float, float] = (_NAN, _NAN, _NAN)  # var α, cov, var D
     pitch_rate: bool = False
 
-    def vector(self, mismatch: bool = False) -> list[float]:
+    def vector(self, mismatch: bool = False, resolution: float = _NAN) -> list[float]:
         """Values in :data:`IDENTIFICATION_LABELS` order (flags as 0.0 / 1.0), ``mismatch`` the
-        debounced model_mismatch of :mod:`.identified`."""
-        return [float(x) for x in self[:9]] + [float(mismatch), float(self.pitch_rate)]
+        debounced model_mismatch and ``resolution`` the damping_resolution of :mod:`.identified`."""
+        return [float(x) for x in self[:9]] + [float(mismatch), float(self.pitch_rate), resolution]
 
 
 NOT_IDENTIFIED = Identification()

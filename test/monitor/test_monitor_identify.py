@@ -159,7 +159,8 @@ def test_fourier_fit_coloured_bound_matches_monte_carlo():
 
 
 def test_labels_and_vector():
-    """The topic's labels, and the vector in their order (flags 0/1, mismatch last)."""
+    """The topic's labels, and the vector in their order (flags 0/1, then mismatch, pitch rate
+    used and the damping resolution, NaN unless given)."""
     ident = Identification(-0.6, -2.5, 0.01, 0.5, 12.0, True, True, 1.5, 0.002)
     assert IDENTIFICATION_LABELS[:4] == (
         "Cm_alpha",
@@ -167,10 +168,13 @@ def test_labels_and_vector():
         "sigma_Cm_alpha",
         "sigma_Cm_q_plus_Cm_alphadot",
     )
-    assert IDENTIFICATION_LABELS[9:] == ("model_mismatch", "pitch_rate_used")
-    assert ident.vector(True) == [-0.6, -2.5, 0.01, 0.5, 12.0, 1.0, 1.0, 1.5, 0.002, 1.0, 0.0]
+    assert IDENTIFICATION_LABELS[9:] == ("model_mismatch", "pitch_rate_used", "damping_resolution")
+    assert ident.vector(True)[:11] == [-0.6, -2.5, 0.01, 0.5, 12.0, 1.0, 1.0, 1.5, 0.002, 1.0, 0.0]
+    assert math.isnan(ident.vector(True)[11])
     with_q = ident._replace(pitch_rate=True)
-    assert with_q.vector() == [-0.6, -2.5, 0.01, 0.5, 12.0, 1.0, 1.0, 1.5, 0.002, 0.0, 1.0]
+    assert with_q.vector(resolution=1.75) == [
+        -0.6, -2.5, 0.01, 0.5, 12.0, 1.0, 1.0, 1.5, 0.002, 0.0, 1.0, 1.75
+    ]  # fmt: skip
     assert len(ident.vector()) == len(IDENTIFICATION_LABELS)
 
 

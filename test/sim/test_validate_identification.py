@@ -89,6 +89,40 @@ def test_mismatch_warning_names_the_derivative_and_both_values(constant_speed):
     assert not any(a.reason == "model_mismatch" for a in off)
 
 
+@pytest.mark.parametrize("gyro", [None, vi.GYRO_NOISE_RAD_S])
+def test_damping_resolution_from_the_published_sigma_and_state(constant_speed, gyro):
+    """``damping_resolution``, the smallest |Δ(C_mq + C_mα̇)| the model check could flag, from
+    the published σ_D, ρ and the vehicle file alone: k_sigma √(σ_D² + floor²) with the floor
+    of b over its factor hσρV, i.e. 0.01 √(|C_mα|/(L hσρ)) without q (2·0.005√c/(hσρV), V
+    cancels) and 0.01 |C_mq + C_mα̇| with q; NaN on every tick that is not identifiable."""
+    sc, traj, _truth = constant_speed
+    out, _file = vi.flown(sc, traj, CASES["right file"], 1, gyro_noise=gyro)
+    k_sigma = monitor_config_for(sc, {}).ident_k_sigma
+    v = sc.vehicle
+    hs = v.reference_area / (2.0 * v.mass) * v.sigma
+    i = {k: n for n, k in enumerate(IDENTIFICATION_LABELS)}
+    assert IDENTIFICATION_LABELS[-1] == "damping_resolution"
+    seen = 0
+    for a in out:
+        x = a.identification
+        if not x:
+            continue
+        res = x[i["damping_resolution"]]
+        if x[i["identifiable"]] == 0.0:
+            assert math.isnan(res)
+            continue
+        assert x[i["pitch_rate_used"]] == float(gyro is not None)
+        if gyro is None:
+            floor = 0.01 * math.sqrt(abs(v.Cm_alpha) / (v.reference_length * hs * a.rho))
+        else:
+            floor = 0.01 * abs(v.Cm_q + v.Cm_alphadot)
+        sd = x[i["sigma_Cm_q_plus_Cm_alphadot"]]
+        assert res == pytest.approx(k_sigma * math.sqrt(sd * sd + floor * floor), rel=1e-9)
+        assert res > k_sigma * sd
+        seen += 1
+    assert seen > 10
+
+
 def test_table_prints(capsys, tmp_path):
     """The command prints its table and notes (one seed, one short case), and the plot of
     identified against file values is a PNG."""
