@@ -185,6 +185,7 @@
       k_sigma: 3.0
       # the mismatch must hold (and clear) for this long before it is set (reset), s (>= 0)
       debounce_s: 0.5
-      # identify nothing below this excitation: RMS of alpha about its mean over the memory / the
-      # alpha noise (estimated from its third differences) (> 0)
+      # identify nothing below this excitation: RMS of alpha's oscillation in the band of the pitch
+      # frequency over the memory (trim and noise share removed) / the noise of the alpha used
+      # (estimated from its third differences; the fused alpha's with pitch_rate) (> 0)
       min_excitation: 4.0
