@@ -19,6 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import yaml
 import zstandard
 from mcap.reader import make_reader
 from mcap.records import Chunk
@@ -50,6 +51,11 @@ def replay_chunks(bag: Path, out: Path) -> tuple[list[bytes], int, int]:
         summary = make_reader(f).get_summary()
         n_topics = len(summary.channels)
         n_messages = summary.statistics.message_count
+    with (bag / "metadata.yaml").open() as f:  # the input shape: each input topic's rate
+        info = yaml.safe_load(f)["rosbag2_bagfile_information"]
+    seconds = info["duration"]["nanoseconds"] * 1e-9
+    rates = sorted({round(t["message_count"] / seconds) for t in info["topics_with_message_count"]})
+    print(f"input bag {bag.name}: {seconds:.0f} s, topics at {'/'.join(map(str, rates))} Hz")
     return chunks, n_topics, n_messages
 
 
