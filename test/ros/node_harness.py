@@ -155,6 +155,7 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread: threading.Thread | None = None
+        self._ready: set[Any] = set()  # clients whose server has answered them (ready())
 
     def spin_in_background(self) -> None:
         """Spin in a thread of its own from now on, as a ground tool does: what this probe
@@ -198,12 +199,84 @@ class Probe:
         return True
 
     def call(self, client: Any, request: Any, timeout: float = 10.0) -> Any:
-        """Call a service and return the response (fails the test on a timeout)."""
-        assert client.wait_for_service(timeout_sec=timeout), f"service {client.srv_name} absent"
+        """Call a service and return the response (fails the test on a timeout).
+
+        The first call of a client waits until the server answers it (:meth:`ready`), so the
+        request itself is sent once, to a server that can reply."""
+        self.ready(client, timeout)
         future = client.call_async(request)
-        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
-        assert future.done(), f"service {client.srv_name} did not answer within {timeout} s"
+        assert self._wait_future(future, timeout), (
+            f"service {client.srv_name} did not answer within {timeout} s"
+        )
         return future.result()
+
+    def ready(self, client: Any, timeout: float = 60.0) -> None:
+        """Wait until ``client``'s server answers it, with a request of no effect (see
+        :func:`harmless_request`) sent again every ``RESEND_S`` until a reply comes.
+
+        ``wait_for_service`` sees only the client's side matched. Fast DDS's server drops a
+        reply ("client will not receive response", a RuntimeWarning in the server) when its
+        reply writer has not yet matched the client's reply reader 100 ms after the request
+        came: under load the first request of a new client can go unanswered for good. A
+        reply is the only sign the client has of the server's side; re-sending a request of
+        no effect until one comes makes the outcome independent of which side discovers the
+        other first."""
+        if client in self._ready:
+            return
+        assert client.wait_for_service(timeout_sec=timeout), f"service {client.srv_name} absent"
+        request = harmless_request(client.srv_type)
+        deadline = time.monotonic() + timeout
+        futures = []
+        while not any(f.done() for f in futures):
+            left = deadline - time.monotonic()
+            assert left > 0.0, f"service {client.srv_name} answered nothing within {timeout} s"
+            futures.append(client.call_async(request))
+            self._wait_future(futures[-1], min(RESEND_S, left))
+        for f in futures:
+            if not f.done():
+                client.remove_pending_request(f)
+        self._ready.add(client)
+
+    def _wait_future(self, future: Any, timeout: float) -> bool:
+        if self._thread is not None:  # spun in the background: only wait
+            return self.wait_until(future.done, timeout)
+        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        return future.done()
+
+
+RESEND_S = 2.0  # how often ready() sends its request of no effect again (not a verdict's bound)
+
+
+def harmless_request(srv_type: Any) -> Any:
+    """A request of ``srv_type`` that changes nothing in the server: the lifecycle queries, a
+    transition by a label no state machine has (refused, success false, nothing logged), the
+    parameter services with no parameters. Other service types (``~/reset``) have none: their
+    tests order their endpoints instead (see test_node_reset)."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetAvailableStates, GetState
+    from rcl_interfaces.srv import (
+        DescribeParameters,
+        GetParameters,
+        GetParameterTypes,
+        ListParameters,
+        SetParameters,
+        SetParametersAtomically,
+    )
+
+    if srv_type is ChangeState:
+        return ChangeState.Request(transition=Transition(label="pitchstab_test_no_such_transition"))
+    harmless = (
+        GetState,
+        GetAvailableStates,
+        DescribeParameters,
+        GetParameters,
+        GetParameterTypes,
+        ListParameters,
+        SetParameters,
+        SetParametersAtomically,
+    )
+    assert srv_type in harmless, f"no request of no effect known for {srv_type.__name__}"
+    return srv_type.Request()
 
 
 def stamp_ns(t_ns: int) -> Any:

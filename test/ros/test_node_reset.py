@@ -106,6 +106,11 @@ class Rig:
         self.proc = NodeProcess(NAME, "", files, tmp / "reset.log")
         self.probe = Probe("pitchstab_reset_probe")
         node = self.probe.node
+        # The ~/reset client before every subscription: Fast DDS announces a participant's
+        # endpoints in the order they are made, and the node matches them in that order, so the
+        # latched ~/warning received in discover() means the node has matched this client's
+        # reply reader too (a reset has no request of no effect for Probe.ready to send).
+        self.client = node.create_client(Trigger, self.proc.topic("~/reset"))
         self.clock = node.create_publisher(Clock, "/clock", RELIABLE_DEEP)
         self.pubs = {
             n: node.create_publisher(c, self.proc.topic(n), RELIABLE_DEEP)
@@ -126,7 +131,6 @@ class Rig:
         node.create_subscription(
             DiagnosticArray, "/diagnostics", self.diagnostics.append, RELIABLE_DEEP
         )
-        self.client = node.create_client(Trigger, self.proc.topic("~/reset"))
         params = load_params_files(files[:2])
         params.update({k: v for k, v in PARAMS.items() if k != "use_sim_time"})
         self.offline = Monitor(config_from_parameters(params))

@@ -25,9 +25,10 @@ Checks: the nodes stay alive with no callback failure; their /diagnostics and ~/
 coming through the flood; every message is received, and accepted + rejected (by reason) equals
 received, per input; the wrong-type publishers are named in the ``input types`` status and the
 log, and cleared when they go; bad parameter sets (wrong types, out of range, choices, atomic
-sets with one bad value) are refused with a reason and the old values stay in effect; a valid
-flight afterwards gives the core's b, c and μ; SIGTERM and SIGINT in the middle of a flood end
-the nodes with status 0 and no traceback.
+sets with one bad value) are refused with a reason and the old values stay in effect; a client
+that cannot receive its reply leaves the node unharmed; a valid flight afterwards gives the
+core's b, c and μ; SIGTERM and SIGINT in the middle of a flood end the nodes with status 0 and
+no traceback.
 """
 
 from __future__ import annotations
@@ -752,6 +753,34 @@ def test_bad_parameters_at_run_time_are_refused_and_the_old_values_kept(rig, key
         lambda: int(t.node_values().get("parameter_sets_rejected", "0")) >= want, 30.0
     )
     assert int(t.node_values()["parameter_sets_rejected"]) == want
+
+
+def test_a_client_that_cannot_receive_its_reply_does_not_harm_the_node(rig):
+    """A ground tool whose reply reader can never match (it asks for transient-local replies;
+    the services offer volatile): the node cannot deliver the reply, says so in its log (Fast
+    DDS: "client will not receive response", after waiting 100 ms for the match), and goes on:
+    alive, answering the next client, /diagnostics still coming."""
+    t = rig.targets[sorted(NODES)[0]]
+    bad = rig.probe.node.create_client(
+        GetParameters,
+        f"{t.proc.fqn}/get_parameters",
+        qos_profile=QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+    )
+    # Its request writer matches the node's request reader (transient local offers more than
+    # volatile asks); only its reply reader is incompatible: wait_for_service would never end.
+    assert rig.probe.call(
+        rig.probe.node.create_client(GetParameters, f"{t.proc.fqn}/get_parameters"),
+        GetParameters.Request(),
+    )
+    n0 = len(t.diagnostics)
+    bad.call_async(GetParameters.Request(names=["vehicle.mass"]))
+    assert rig.probe.spin_until(
+        lambda: "will not receive response" in t.proc.log() or not t.proc.alive(), 60.0
+    ), t.proc.log()[-3000:]
+    assert t.proc.alive(), t.proc.log()[-3000:]
+    assert _get(rig, t, ["vehicle.mass"])["vehicle.mass"] > 0.0
+    assert rig.probe.spin_until(lambda: len(t.diagnostics) > n0 + 1, 30.0)
+    rig.probe.node.destroy_client(bad)
 
 
 # ---------------------------------------------------------------------------------- valid flight
