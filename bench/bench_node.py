@@ -453,7 +453,7 @@ def latency(env, tmp: Path, duration: float, subject: str = "node", rate: float 
         "/**:\n  ros__parameters:\n"
         "    atmosphere: {source: pressure_temperature, scale_height: 7000.0}\n"
         f"    forecast: {{rate_hz: {LAT_TICK_HZ}}}\n"
-        "    warnings: {debounce_s: 0.0}\n"
+        "    warnings: {debounce_s: 0.0, hold_s: 0.0}\n"
         "    inputs:\n      filter_window_s: 0.05\n"
         "      thrust: {required: false}\n"
         "      velocity: {type: geometry_msgs/msg/TwistStamped}\n"

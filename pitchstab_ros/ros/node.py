@@ -77,6 +77,7 @@ from pitchstab_ros.text import first_line
 
 from .convert import diagnostic_array, import_message, time_msg
 from .managed import ManagedShell
+from .output_thread import OutputThread, rcl_publish_function
 from .params import (
     NODE_NAME,
     check_ros_types,
@@ -104,6 +105,8 @@ _DIAGNOSTICS_PERIOD_S = 1.0  # s of the node clock
 _POLL_PERIOD_S = 0.02  # s of the steady clock
 _WARNING_PERIOD_S = 1.0
 _LOG_THROTTLE_S = 5.0
+_OUTPUT_QUEUE_TICKS = 64  # ticks of bulk outputs that may wait for the output thread
+_OUTPUT_CLOSE_S = 5.0  # s the output thread may take to write what waits, at release
 
 
 class PitchstabMonitor(Node):
@@ -177,6 +180,15 @@ class PitchstabMonitor(Node):
         self._pub_envelope = self._publisher("envelope", JointTrajectory)
         self._pub_diagnostics = self._publisher("diagnostics", DiagnosticArray)
         self._pub_identification = self._publisher("identification", Float64MultiArray)
+        # The bulk outputs from one thread (the warning stays in the callback, first).
+        publish = rcl_publish_function()
+        self._outputs = (
+            None
+            if publish is None
+            else OutputThread(
+                publish, self._output_failed, _OUTPUT_QUEUE_TICKS, self._tick_published
+            )
+        )
         # Raw: the node decodes the CDR itself, so that a payload that does not decode is
         # counted (``undecodable.<input>``) instead of failing inside the rmw's take.
         self._subscriptions_built = [
@@ -212,6 +224,7 @@ class PitchstabMonitor(Node):
         self.destroy_timer(self._timer)
         self._type_check.close()
         self.destroy_service(self._reset_service)
+        self._close_outputs()  # what waits is written before the publishers go
         for pub in (
             self._pub_warning,
             self._pub_coefficients,
@@ -222,6 +235,29 @@ class PitchstabMonitor(Node):
         ):
             self._destroy_publisher(pub)
         self._last_warning = None
+
+    def _drain_outputs(self) -> None:
+        """Wait until the output thread has written every queued tick."""
+        outputs = getattr(self, "_outputs", None)
+        if outputs is not None and not outputs.drain(_OUTPUT_CLOSE_S):
+            self._output_late("write what waits", outputs)
+
+    def _close_outputs(self) -> None:
+        """Write the queued outputs and stop the output thread (before its publishers go)."""
+        outputs, self._outputs = getattr(self, "_outputs", None), None
+        if outputs is not None and not outputs.close(_OUTPUT_CLOSE_S):
+            self._output_late("stop", outputs)
+
+    def _output_late(self, what: str, outputs: OutputThread) -> None:
+        self.get_logger().error(
+            f"the output thread did not {what} within {_OUTPUT_CLOSE_S:g} s "
+            f"({outputs.waiting} ticks unwritten)"
+        )
+
+    def destroy_node(self) -> None:
+        """Stop the output thread, then destroy the node."""
+        self._close_outputs()
+        super().destroy_node()
 
     def _latch_first_status(self) -> None:
         """Latch a first status, so that a ground tool sees the monitor before the first tick."""
@@ -438,13 +474,30 @@ class PitchstabMonitor(Node):
                 self._publish_warning_fields(warning_status(a, name, self._hardware_id))
                 if not math.isnan(t0):
                     self._to_warning.append(time.perf_counter() - t0)
+        outputs = self._outputs
         for a in assessments:
-            self._pub_coefficients.publish(enc.coefficients(a))
-            self._pub_forecast.publish(enc.forecast(a))
-            self._pub_envelope.publish(enc.envelope(a))
             ident = multiarray_fields(a, "identification")  # NaN unless identification.enabled
-            self._pub_identification.publish(encode_multiarray(*ident))
-            self._ticks += 1
+            batch = (
+                (self._pub_coefficients, enc.coefficients(a)),
+                (self._pub_forecast, enc.forecast(a)),
+                (self._pub_envelope, enc.envelope(a)),
+                (self._pub_identification, encode_multiarray(*ident)),
+            )
+            if outputs is not None:  # written by the output thread, in this order
+                outputs.put(batch)
+            else:
+                for publisher, data in batch:
+                    publisher.publish(data)
+                self._tick_published()
+
+    def _tick_published(self) -> None:
+        self._ticks += 1
+
+    def _output_failed(self, where: str, exc: BaseException) -> None:
+        """A write of the output thread failed: counted and logged, unless the context is
+        shutting down (a signal: the writes that were queued then cannot go out)."""
+        if self.context.ok():
+            self._failed(where, exc)
 
     def _publish_warning_fields(self, fields: StatusFields) -> None:
         msg = self._encoder.status(fields, self._hardware_id)
@@ -454,6 +507,7 @@ class PitchstabMonitor(Node):
         self._warnings += 1
 
     def _node_status(self) -> StatusFields:
+        outputs = self._outputs
         failed = sum(self._failures.values())
         new = failed - self._failures_reported
         self._failures_reported = failed
@@ -476,6 +530,8 @@ class PitchstabMonitor(Node):
             *_timing("warning_latency_ms", self._to_warning),
             *_timing("tick_callback_ms", self._tick_callback),
             *((f"undecodable.{k}", str(v)) for k, v in self._undecodable.items()),
+            ("output_thread", "true" if outputs is not None else "false"),
+            ("output_ticks_dropped", str(outputs.dropped if outputs is not None else 0)),
         ]
         return StatusFields(level, f"{self._status_name}: node", msg, "", tuple(values))
 
