@@ -23,8 +23,11 @@ Prints figures; never collected by pytest. Each part runs real processes:
    Baseline in the same run: a bare rclpy relay on the same path (same inputs, QoS and executor;
    publishes a warning-sized status and a header-only envelope on every tick, no monitor), which
    is the floor of the machine for two DDS hops. The node's own processing times (callback entry
-   -> warning published; whole tick callback: the monitor's tick and every output published,
-   target median <= 0.3 ms) come from its diagnostics status.
+   -> warning published; whole tick callback: the monitor's tick and every output published or,
+   with the output thread, queued; target median <= 0.3 ms) come from its diagnostics status.
+   The node runs twice: as shipped (the bulk outputs written by its output thread), then with
+   ``PITCHSTAB_OUTPUT_THREAD=0`` (every output published in the tick callback, the node before
+   the output thread), in the same run.
 
 Run:  .venv/bin/python bench/bench_node.py [--quick] [--only throughput|latency] [--runs N]
       (full: about 5 minutes; --quick: about 1.5 minutes)
@@ -329,8 +332,9 @@ def role_receiver(args) -> None:
 
     def on_warning(msg):
         now = time.monotonic_ns()
-        reason = next((kv.value for kv in msg.values if kv.key == "reason"), "")
-        events.append(("w", now, msg.level[0], reason))
+        kv = {kv.key: kv.value for kv in msg.values}
+        t = float(kv["t"]) if "t" in kv else None  # the node's tick time, s
+        events.append(("w", now, msg.level[0], kv.get("reason", ""), t))
 
     def on_envelope(raw: bytes):
         # Serialized (raw=True): read header.stamp from the CDR bytes (4-byte encapsulation,
@@ -445,8 +449,9 @@ def throughput(env, tmp: Path, tap: DiagnosticsTap, duration: float, rate: float
 
 
 def latency(env, tmp: Path, duration: float, subject: str = "node", rate: float = LAT_RATE_HZ):
-    """Warning latency of ``subject``: "node" (the monitor) or "relay" (the bare baseline), with
-    the 4 stamped inputs at ``rate`` Hz each."""
+    """Warning latency of ``subject``: "node" (the monitor), "node_sync" (the monitor without its
+    output thread) or "relay" (the bare baseline), with the 4 stamped inputs at ``rate`` Hz
+    each."""
     params = tmp / "latency.yaml"
     vehicle_file = CONFIG / "vehicles" / "finned_missile.yaml"
     params.write_text(
@@ -464,7 +469,9 @@ def latency(env, tmp: Path, duration: float, subject: str = "node", rate: float 
     subject_env = dict(env)  # the node's or the relay's: its publication mode, if one is given
     if PUBLICATION_MODE:
         subject_env["RMW_FASTRTPS_PUBLICATION_MODE"] = PUBLICATION_MODE
-    if subject == "node":
+    if subject == "node_sync":
+        subject_env["PITCHSTAB_OUTPUT_THREAD"] = "0"
+    if subject != "relay":
         cmd = _node_cmd([CONFIG / "pitchstab.yaml", vehicle_file, params])
         node = spawn(cmd, subject_env, node_log)
     else:
@@ -491,24 +498,35 @@ def latency(env, tmp: Path, duration: float, subject: str = "node", rate: float 
     # Sample times as the node computes them (sec + nanosec * 1e-9, in float).
     ts = (stamps // 1_000_000_000).astype(float) + (stamps % 1_000_000_000).astype(float) * 1e-9
     events = json.loads(rec_out.read_text())
-    # Pair each warning with the tick time of the envelope that follows it (same callback).
-    lat_all, lat_change = [], []
+
+    def since_send(arrival_ns: int, t_k_ns: float) -> float:
+        """ms from the send of the round that completed tick t_k to ``arrival_ns`` (NaN if
+        none): the node's tick t_k = k / rate (float s), completed by the first round stamped
+        >= t_k."""
+        k = round(t_k_ns / tick_ns)
+        j = int(np.searchsorted(ts, k / LAT_TICK_HZ, side="left"))  # first ts[j] >= t_k
+        lat = (arrival_ns - sends[j]) * 1e-6 if j < stamps.size else math.nan
+        return lat if 0.0 <= lat < 1000.0 else math.nan
+
+    # A warning's tick: its "t" key-value (the node's), else (the relay's) the tick time of the
+    # envelope that follows it.
+    lat_all, lat_change, lat_envelope = [], [], []
     last_key = None
     tick_ns = 1e9 / LAT_TICK_HZ
     for i, ev in enumerate(events):
+        if ev[0] == "e":
+            lat_envelope.append(since_send(ev[1], ev[2]))
+            continue
         if ev[0] != "w":
             continue
-        nxt = next((e for e in events[i + 1 : i + 20] if e[0] == "e"), None)
-        if nxt is None:
-            continue
-        t_k = nxt[2]
-        # the node's tick: t_k = k / rate (float s); the first round stamped >= t_k completes it
-        k = round(t_k / tick_ns)
-        j = int(np.searchsorted(ts, k / LAT_TICK_HZ, side="left"))  # first ts[j] >= t_k
-        if j >= stamps.size:
-            continue
-        lat = (ev[1] - sends[j]) * 1e-6  # ms
-        if not (0.0 <= lat < 1000.0):
+        t_k = ev[4] * 1e9 if len(ev) > 4 and ev[4] is not None else None
+        if t_k is None:
+            nxt = next((e for e in events[i + 1 : i + 20] if e[0] == "e"), None)
+            if nxt is None:
+                continue
+            t_k = nxt[2]
+        lat = since_send(ev[1], t_k)
+        if math.isnan(lat):
             continue
         lat_all.append(lat)
         key = (ev[2], ev[3])
@@ -517,8 +535,13 @@ def latency(env, tmp: Path, duration: float, subject: str = "node", rate: float 
         last_key = key
     node_timing = next((e[1] for e in reversed(events) if e[0] == "d"), {})
     return {
-        "node_timing": {k: v for k, v in node_timing.items() if k.endswith(("median", "max"))},
+        "node_timing": {
+            k: v
+            for k, v in node_timing.items()
+            if k.endswith(("median", "max")) or k.startswith("output_")
+        },
         "all": np.array(lat_all),
+        "envelope": np.array([x for x in lat_envelope if not math.isnan(x)]),
         "changes": np.array(lat_change),
         "pub_late_p99_ms": pct(lateness * 1e-6, 99),
         "rounds": int(stamps.size),
@@ -536,25 +559,30 @@ def _latency_table(env, tmp: Path, lat_s: float, rate: float) -> None:
     p99 = {}
     for subject, what in (
         ("relay", "bare rclpy relay (no monitor)"),
-        ("node", "monitor node"),
+        ("node", "monitor node (bulk outputs from its output thread)"),
+        ("node_sync", "monitor node, PITCHSTAB_OUTPUT_THREAD=0 (every output in the callback)"),
     ):
         lat = latency(env, tmp, lat_s, subject, rate)
         print(f"  {what}:")
-        rows = (("changes", "level changes (threshold crossings)"), ("all", "every warning"))
-        for key, label in rows if subject == "node" else rows[1:]:
+        rows = (
+            ("changes", "level changes (threshold crossings)"),
+            ("all", "every warning"),
+            ("envelope", "every ~/envelope"),
+        )
+        for key, label in rows if subject != "relay" else rows[1:]:
             x = lat[key]
             print(
                 f"    {label:36s}: n={x.size:5d}  p50 {pct(x, 50):6.3f} ms  "
                 f"p99 {pct(x, 99):6.3f} ms  max {np.max(x) if x.size else math.nan:6.3f} ms"
             )
         p99[subject] = pct(lat["all"], 99)
-        if subject == "node":
+        if subject != "relay":
             timing = lat["node_timing"]
             print(f"    inside the node, ms (last 512 ticks): {timing}")
             print(
                 f"    tick_callback median {timing.get('tick_callback_ms.median', '?')} ms "
-                f"(target <= 0.3); warning p99 {p99['node']:.3f} ms (target <= 2), "
-                f"{p99['node'] / p99['relay']:.2f} x the relay's (target <= 1.5)"
+                f"(target <= 0.3); warning p99 {p99[subject]:.3f} ms (target <= 2), "
+                f"{p99[subject] / p99['relay']:.2f} x the relay's (target <= 1.5)"
             )
             if lat["changes"].size == 0:
                 print("    (no level changes seen; node log tail:)\n" + lat["node_log"])

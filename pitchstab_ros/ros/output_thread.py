@@ -17,19 +17,24 @@ the executor thread runs its next callbacks meanwhile.
   then stops the thread. The node closes it before it destroys its publishers; a publisher in use
   by the thread is held by its rclpy handle, so it cannot be destroyed mid-write.
 - A lifecycle publisher that is not activated is skipped, as its ``publish`` would.
-- Without ctypes access to rcl (:func:`rcl_publish_function` returns None) the node publishes in
-  its callbacks as before.
+- Without ctypes access to rcl (:func:`rcl_publish_function` returns None), or with the
+  environment variable ``PITCHSTAB_OUTPUT_THREAD=0`` (the benches' baseline, and a way back), the
+  node publishes in its callbacks as before.
 """
 
 from __future__ import annotations
 
 import ctypes
+import os
 import threading
 from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["OutputThread", "PublishFn", "rcl_publish_function"]
+__all__ = ["ENV_SWITCH", "OutputThread", "PublishFn", "rcl_publish_function"]
+
+#: ``PITCHSTAB_OUTPUT_THREAD=0``: no output thread (the node publishes in its callbacks).
+ENV_SWITCH = "PITCHSTAB_OUTPUT_THREAD"
 
 #: ``publish(publisher, data)``: writes ``data`` (CDR) on an rclpy publisher; raises on failure.
 PublishFn = Callable[[Any, bytes], None]
@@ -76,7 +81,9 @@ def _loaded_librcl() -> str | None:
 def rcl_publish_function() -> PublishFn | None:
     """``publish(publisher, data)`` through ``rcl_publish_serialized_message`` of the librcl
     rclpy uses, called with ctypes (the GIL released during the call); None when that library or
-    symbol is not found. Call after rclpy is imported."""
+    symbol is not found, or when ``PITCHSTAB_OUTPUT_THREAD=0``. Call after rclpy is imported."""
+    if os.environ.get(ENV_SWITCH, "").strip() == "0":
+        return None
     import rclpy.publisher  # noqa: F401 - loads librcl through rclpy's extension
 
     path = _loaded_librcl()
