@@ -82,19 +82,36 @@ def _flight(rate: float, seconds: float) -> list[tuple[str, bytes]]:
 
 
 class _Timed:
-    """Calls ``fn`` and adds its thread CPU time (ns) to ``self.ns``."""
+    """Calls ``fn`` and adds its thread CPU time (ns) to ``self.ns``; counts the calls that
+    returned something true in ``self.hits`` (a push that completed a tick)."""
 
     def __init__(self, fn) -> None:
-        self.fn, self.ns = fn, 0
+        self.fn, self.ns, self.hits = fn, 0, 0
         self.samples: list = []  # the first argument of every call
 
     def __call__(self, *a, **k):
         self.samples.append(a[0])
         c0 = time.thread_time_ns()
         try:
-            return self.fn(*a, **k)
+            out = self.fn(*a, **k)
+            self.hits += bool(out)
+            return out
         finally:
             self.ns += time.thread_time_ns() - c0
+
+
+class _GcCount:
+    """Counts the cyclic GC's collections (and their wall time, ns) while installed."""
+
+    def __init__(self) -> None:
+        self.n, self.ns, self._t0 = 0, 0, 0
+
+    def __call__(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter_ns()
+        else:
+            self.n += 1
+            self.ns += time.perf_counter_ns() - self._t0
 
 
 def _receiver(env: dict[str, str], log: Path) -> subprocess.Popen:
@@ -125,11 +142,18 @@ def _receiver(env: dict[str, str], log: Path) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-c", code], env=env, stdout=f, stderr=f)
 
 
-def run_shape(rate: float, tick_hz: float, seconds: float, tmp: Path) -> dict[str, np.ndarray]:
-    """The tick callbacks of one flight shape, timed (µs per tick-completing callback)."""
+def run_shape(
+    rate: float, tick_hz: float, seconds: float, tmp: Path, thread: bool
+) -> dict[str, np.ndarray]:
+    """The tick callbacks of one flight shape, timed (µs per tick-completing callback); with
+    ``thread`` the node's output thread writes the bulk outputs (as shipped), else every output
+    is published in the callback (``PITCHSTAB_OUTPUT_THREAD=0``)."""
+    import gc
+
     import rclpy
 
     from pitchstab_ros.ros.node import PitchstabMonitor
+    from pitchstab_ros.ros.output_thread import ENV_SWITCH
 
     args = ["--ros-args"]
     for f in (CONFIG / "pitchstab.yaml", CONFIG / "vehicles" / "finned_missile.yaml"):
@@ -137,7 +161,9 @@ def run_shape(rate: float, tick_hz: float, seconds: float, tmp: Path) -> dict[st
     args += ["--params-file", str(_params(tmp, tick_hz))]
     ctx = rclpy.Context()
     rclpy.init(args=args, context=ctx)
+    os.environ[ENV_SWITCH] = "1" if thread else "0"
     node = PitchstabMonitor(context=ctx)
+    gc_count = _GcCount()
     try:
         deadline = time.monotonic() + 60
         pubs = [node._pub_coefficients, node._pub_forecast, node._pub_envelope]
@@ -162,30 +188,39 @@ def run_shape(rate: float, tick_hz: float, seconds: float, tmp: Path) -> dict[st
         timed_pubs = [_Timed(p.publish) for p in publishers]
         for p, t in zip(publishers, timed_pubs, strict=True):
             p.publish = t
+        writes = None  # the output thread's writes (its own thread's CPU)
+        if node._outputs is not None:
+            writes = node._outputs._publish = _Timed(node._outputs._publish)
         flight = _flight(rate, seconds)
         rows = []
+        gc.callbacks.append(gc_count)
         for name, data in flight:
-            ticks0 = node._ticks
+            ticks0, gc0 = push.hits, gc_count.n
             parts0 = (push.ns, sum(e.ns for e in encoders), sum(t.ns for t in timed_pubs))
             c0, w0 = time.thread_time_ns(), time.perf_counter_ns()
             callbacks[name](data)
             c1, w1 = time.thread_time_ns(), time.perf_counter_ns()
-            if node._ticks == ticks0 + 1:
+            if push.hits == ticks0 + 1:
                 parts1 = (push.ns, sum(e.ns for e in encoders), sum(t.ns for t in timed_pubs))
-                rows.append(
-                    (c1 - c0, w1 - w0, *(b - a for a, b in zip(parts0, parts1, strict=True)))
-                )
+                parts = (b - a for a, b in zip(parts0, parts1, strict=True))
+                rows.append((c1 - c0, w1 - w0, *parts, 1e3 * (gc_count.n - gc0)))
+        gc.callbacks.remove(gc_count)
+        if node._outputs is not None:
+            node._outputs.drain()
         a = np.array(rows, dtype=float) / 1e3
-        out = dict(zip(("cpu", "wall", "tick", "encode", "publish"), a.T, strict=True))
+        out = dict(zip(("cpu", "wall", "tick", "encode", "publish", "gc"), a.T, strict=True))
         out["bare"] = _bare_ticks(node._config, push.samples)
+        n = max(len(rows), 1)
         out["per_topic"] = {  # mean CPU µs of each publish a tick
-            k: t.ns / max(len(rows), 1) / 1e3
+            k: t.ns / n / 1e3
             for k, t in zip(
                 ("warning", "coefficients", "forecast", "envelope", "identification"),
                 timed_pubs,
                 strict=True,
             )
         }
+        if writes is not None:
+            out["per_topic"]["output thread (4 writes)"] = writes.ns / n / 1e3
         return out
     finally:
         node.destroy_node()
@@ -219,10 +254,109 @@ def exp_us(repeat: int = 2000) -> float:
     return float(np.median(out)) / 1e3
 
 
+def gil_check(env: dict[str, str], wakes: int = 300) -> None:
+    """Does a publish of serialized bytes release the GIL? A thread that sleeps 1 ms and wakes
+    needs the GIL back: while another thread loops on a call that holds the GIL it waits for the
+    switch interval (5 ms: the holder is asked to drop it), while the other thread is inside a
+    call that releases it, it gets the GIL at once. Printed: the median and p90 wait of the waking
+    thread (the sleep's overshoot) with the other thread looping on rclpy's ``publish`` of the
+    200-point envelope's CDR to the matched receiver, on rcl's publish through ctypes (the output
+    thread's), and on two controls: a Python loop (holds it) and a numpy matrix product
+    (releases it)."""
+    import threading
+
+    import rclpy
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from pitchstab_ros.monitor import OUTPUT_TOPICS
+    from pitchstab_ros.ros.output_thread import rcl_publish_function
+    from pitchstab_ros.ros.qos import output_qos
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("bench_gil", context=ctx)
+    topic = OUTPUT_TOPICS["envelope"]
+    pub = node.create_publisher(JointTrajectory, topic.resolved, output_qos(topic))
+    msg = JointTrajectory(joint_names=["alpha_envelope"])
+    for i in range(200):
+        msg.points.append(JointTrajectoryPoint(positions=[0.01 * i, 1.0]))
+    data = serialize_message(msg)
+    deadline = time.monotonic() + 60
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    rcl_publish = rcl_publish_function()
+    m = np.random.default_rng(1).random((300, 300))
+    ops = {
+        "nothing (alone)": None,
+        "rclpy Publisher.publish(bytes)": lambda: pub.publish(data),
+        "rcl publish via ctypes": (lambda: rcl_publish(pub, data)) if rcl_publish else None,
+        "Python loop (control: holds)": lambda: sum(range(2000)),
+        "numpy 300x300 @ (control: releases)": lambda: m @ m,
+    }
+    print(
+        f"Does the publish release the GIL? ({len(data)}-byte envelope to a matched receiver; "
+        f"switch interval {1e3 * sys.getswitchinterval():g} ms)"
+    )
+    for name, op in ops.items():
+        if op is None and not name.startswith("nothing"):
+            print(f"  {name}: not available")
+            continue
+        stop = threading.Event()
+        calls = [0]
+
+        def loop(op=op, stop=stop, calls=calls) -> None:
+            while not stop.is_set():
+                op()
+                calls[0] += 1
+
+        worker = threading.Thread(target=loop) if op is not None else None
+        if worker is not None:
+            worker.start()
+        waits = []
+        for _ in range(wakes):
+            t0 = time.perf_counter()
+            time.sleep(0.001)
+            waits.append(time.perf_counter() - t0 - 0.001)
+        stop.set()
+        if worker is not None:
+            worker.join()
+        w = np.array(waits) * 1e3
+        print(
+            f"  other thread looping on {name:38s}: the waking thread waits median "
+            f"{np.median(w):.3f} ms, p90 {pct(w, 90):.3f} ms ({calls[0]} calls)",
+            flush=True,
+        )
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+def _row(rate: float, tick_hz: float, thread: bool, r: dict) -> str:
+    """Print the table row of one run; return its per-topic line."""
+    med = {k: float(np.median(r[k])) for k in ("cpu", "wall", "tick", "bare", "encode", "publish")}
+    rest = med["cpu"] - med["tick"] - med["encode"] - med["publish"]
+    print(
+        f"| 4 × {rate:g} Hz stamped | {tick_hz:g} Hz ({r['cpu'].size}) "
+        f"| {'on' if thread else 'off'} "
+        f"| {med['cpu']:.0f} µs ({pct(r['cpu'], 99):.0f}) "
+        f"| {med['wall']:.0f} µs ({pct(r['wall'], 99):.0f}) "
+        f"| {med['tick']:.0f} µs | {med['bare']:.0f} µs | {med['encode']:.0f} µs "
+        f"| {med['publish']:.0f} µs | {rest:.0f} µs "
+        f"| {int(r['gc'].sum())} in {r['gc'].size} |",
+        flush=True,
+    )
+    topics = ", ".join(f"{k} {v:.0f}" for k, v in r["per_topic"].items())
+    on = "on" if thread else "off"
+    return f"4 × {rate:g} Hz, {tick_hz:g} Hz ticks, output thread {on}: {topics}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=8.0, help="flight seconds per shape")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument(
+        "--gil", action="store_true", help="first, whether a publish releases the GIL (gil_check)"
+    )
     args = ap.parse_args()
     env = bench_env(160, "pitchstab_bench_callback_")
     os.environ.update(env)
@@ -240,29 +374,21 @@ def main() -> None:
                 f"np.exp(200 points): {exp_us():.2f} µs CPU (the machine's speed now); "
                 f"RMW_FASTRTPS_PUBLICATION_MODE {mode}"
             )
+            if args.gil:
+                gil_check(env)
             print(
-                "| inputs | ticks | callback CPU median (p99) | wall median (p99) "
-                "| monitor tick | same ticks, bare Monitor | encoders | rclpy publish | rest |"
+                "| inputs | ticks | output thread | callback CPU median (p99) | wall median (p99) "
+                "| monitor tick | same ticks, bare Monitor | encoders | rclpy publish | rest "
+                "| GC collections in the callbacks |"
             )
-            print("|---|---|---|---|---|---|---|---|---|")
+            print("|---|---|---|---|---|---|---|---|---|---|---|")
             per_topic = []
             for rate, tick_hz in SHAPES:
                 for _ in range(args.repeat):
-                    r = run_shape(rate, tick_hz, args.seconds, tmp)
-                    med = {k: float(np.median(r[k])) for k in ("cpu", "wall", "tick", "bare")}
-                    med.update({k: float(np.median(r[k])) for k in ("encode", "publish")})
-                    rest = med["cpu"] - med["tick"] - med["encode"] - med["publish"]
-                    print(
-                        f"| 4 × {rate:g} Hz stamped | {tick_hz:g} Hz ({r['cpu'].size}) "
-                        f"| {med['cpu']:.0f} µs ({pct(r['cpu'], 99):.0f}) "
-                        f"| {med['wall']:.0f} µs ({pct(r['wall'], 99):.0f}) "
-                        f"| {med['tick']:.0f} µs | {med['bare']:.0f} µs | {med['encode']:.0f} µs "
-                        f"| {med['publish']:.0f} µs | {rest:.0f} µs |",
-                        flush=True,
-                    )
-                    topics = ", ".join(f"{k} {v:.0f}" for k, v in r["per_topic"].items())
-                    per_topic.append(f"4 × {rate:g} Hz, {tick_hz:g} Hz ticks: {topics}")
-            print("rclpy publish, mean CPU µs a tick per topic:")
+                    for thread in (False, True):
+                        r = run_shape(rate, tick_hz, args.seconds, tmp, thread)
+                        per_topic.append(_row(rate, tick_hz, thread, r))
+            print("rclpy publish in the callback (output thread: its writes), mean CPU µs a tick:")
             for line in per_topic:
                 print(f"  {line}")
             print(f"np.exp(200 points): {exp_us():.2f} µs CPU (after)")
