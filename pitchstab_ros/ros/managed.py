@@ -180,7 +180,7 @@ class ManagedShell(LifecycleNode):
 
     def _stop(self, state: str) -> None:
         self._active = False
-        self._drain_outputs()  # the last ticks' outputs before the status and the deactivation
+        self._finish_outputs()  # the last ticks' outputs before the status and the deactivation
         a = Assessment(self._now(), Level.STALE, INACTIVE_REASON, self._inactive_message(state))
         self._publish_warning_fields(warning_status(a, self._status_name, self._hardware_id))
 

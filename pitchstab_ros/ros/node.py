@@ -22,6 +22,12 @@ Stamped inputs are timed by ``header.stamp``, ``std_msgs/Float64`` by the node c
 data is judged and counted by the monitor, anything else is logged and counted in the node's
 diagnostics status.
 
+Outputs: the warning is published in the callback that completes the tick, first; the tick's
+``~/coefficients``, ``~/forecast``, ``~/envelope`` and ``~/identification`` (encoded there, as
+CDR) are written by the output thread of :mod:`.output_thread`, which releases the GIL while
+Fast DDS writes, so that the next input callback is not held up (``output_thread`` and
+``output_ticks_dropped`` in the node status; ``PITCHSTAB_OUTPUT_THREAD=0``: all in the callback).
+
 Executor: ``rclpy.experimental.EventsExecutor``. On this rclpy (Jazzy 7.1.x wheels) its
 argument-less ``spin()`` busy-waits and dispatches nothing, while its timed calls work, so the
 node spins it in one-second slices (:func:`spin_until_shutdown`).
@@ -224,7 +230,7 @@ class PitchstabMonitor(Node):
         self.destroy_timer(self._timer)
         self._type_check.close()
         self.destroy_service(self._reset_service)
-        self._close_outputs()  # what waits is written before the publishers go
+        self._finish_outputs(close=True)  # what waits is written before the publishers go
         for pub in (
             self._pub_warning,
             self._pub_coefficients,
@@ -236,27 +242,23 @@ class PitchstabMonitor(Node):
             self._destroy_publisher(pub)
         self._last_warning = None
 
-    def _drain_outputs(self) -> None:
-        """Wait until the output thread has written every queued tick."""
+    def _finish_outputs(self, close: bool = False) -> None:
+        """Wait until the output thread has written every queued tick; with ``close``, stop it
+        too (before its publishers go)."""
         outputs = getattr(self, "_outputs", None)
-        if outputs is not None and not outputs.drain(_OUTPUT_CLOSE_S):
-            self._output_late("write what waits", outputs)
-
-    def _close_outputs(self) -> None:
-        """Write the queued outputs and stop the output thread (before its publishers go)."""
-        outputs, self._outputs = getattr(self, "_outputs", None), None
-        if outputs is not None and not outputs.close(_OUTPUT_CLOSE_S):
-            self._output_late("stop", outputs)
-
-    def _output_late(self, what: str, outputs: OutputThread) -> None:
-        self.get_logger().error(
-            f"the output thread did not {what} within {_OUTPUT_CLOSE_S:g} s "
-            f"({outputs.waiting} ticks unwritten)"
-        )
+        if outputs is None:
+            return
+        if close:
+            self._outputs = None
+        if not (outputs.close if close else outputs.drain)(_OUTPUT_CLOSE_S):
+            self.get_logger().error(
+                f"the output thread did not {'stop' if close else 'write what waits'} within "
+                f"{_OUTPUT_CLOSE_S:g} s ({outputs.waiting} ticks unwritten)"
+            )
 
     def destroy_node(self) -> None:
         """Stop the output thread, then destroy the node."""
-        self._close_outputs()
+        self._finish_outputs(close=True)
         super().destroy_node()
 
     def _latch_first_status(self) -> None:
@@ -466,7 +468,8 @@ class PitchstabMonitor(Node):
     # ------------------------------------------------------------------ publishing
     def _publish_assessments(self, assessments: Sequence[Assessment], t0: float = math.nan) -> None:
         """Publish the ticks as the encoders' CDR: the warnings first (when the gate says so:
-        the urgent ones, of every tick), then each tick's coefficients, forecast and envelope."""
+        the urgent ones, of every tick), then each tick's coefficients, forecast, envelope and
+        identification (queued for the output thread, when there is one)."""
         name = self._status_name
         enc = self._encoder
         for a in assessments:
