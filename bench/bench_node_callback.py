@@ -1,20 +1,25 @@
 """Where the node's tick callback spends its time: the callback of the real node, in this
 process, fed the CDR of 4 stamped inputs, its outputs sent over DDS to a receiver process.
 
-    ./run shell python bench/bench_node_callback.py [--seconds S] [--repeat N]
+    ./run shell python bench/bench_node_callback.py [--seconds S] [--repeat N] [--gil]
 
 The node is :class:`pitchstab_ros.ros.node.PitchstabMonitor` built from the shipped configuration,
 the finned missile and the latency flight of ``bench_node.py`` (TwistStamped velocity,
 PointStamped altitude, FluidPressure, Temperature; pressure/temperature atmosphere, 0.05 s
-filter, no debounce; the speed alternates hold/decelerate/hold/accelerate every 0.1 s so the
-level changes ~10 times a second). Its raw input callbacks are called directly with the bytes
-rclpy would hand them (serialized once, beforehand), so the input side of DDS is left out and
-nothing else competes inside the process; the outputs go through rclpy's publishers to a matched
-receiver process, as in flight. For every callback that completes a tick it records the thread
-CPU time and the wall time of the whole callback, and the CPU time of its parts: the monitor's
-push (the tick: fits, coefficients, forecast, envelope, level), the encoders (CDR of every
-output), rclpy's ``publish`` of those bytes. ``np.exp`` of 200 points is timed in the same run
-as the machine's speed at that moment. Target (issue 10 point 2): callback median <= 0.3 ms.
+filter, no debounce, no hold; the speed alternates hold/decelerate/hold/accelerate every 0.1 s so
+the level changes ~10 times a second). Its raw input callbacks are called directly with the
+bytes rclpy would hand them (serialized once, beforehand), so the input side of DDS is left out
+and nothing else competes inside the process (but the output thread, when on); the outputs go
+through rclpy's publishers to a matched receiver process, as in flight. For every callback that
+completes a tick it records the thread CPU time and the wall time of the whole callback, and the
+CPU time of its parts: the monitor's push (the tick: fits, coefficients, forecast, envelope,
+level), the encoders (CDR of every output), rclpy's ``publish`` of those bytes, and the cyclic
+GC's collections inside the tick callbacks. Each shape runs twice: with the node's output thread
+off (``PITCHSTAB_OUTPUT_THREAD=0``: every output published in the callback) and on (as shipped:
+the bulk outputs queued in the callback and written by the output thread, whose CPU is shown
+apart). ``np.exp`` of 200 points is timed in the same run as the machine's speed at that moment.
+Target (issue 10 point 2): callback median <= 0.3 ms. ``--gil`` first measures whether a publish
+releases the GIL (:func:`gil_check`).
 """
 
 from __future__ import annotations

@@ -230,6 +230,8 @@ def test_soak_on_sim_time_memory_is_bounded(tmp_path):
             "per 100k"
         )
         assert kv["callback_failures"] == "0", kv
+        # Lockstep (a tick's outputs arrive before the next samples go): never a tick behind.
+        assert (kv["output_thread"], kv["output_ticks_dropped"]) == ("true", "0"), kv
         for n in INPUTS:
             assert int(kv[f"received.{n}"]) == rig.sent[n], (n, kv, rig.sent)
             st = tasks[f"{n} input"]
