@@ -36,9 +36,9 @@ Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
     variables; :meth:`Identifier._excitation`).
 
 Impulses
-    A step of q (a pitch kick) is left out of every term (:data:`_KICK`); without q, a jump of the
-    fit's misfit per residual degree of freedom (:data:`_JUMP`, :meth:`Identifier._jumped`)
-    starts the sums again.
+    A step of q (a pitch kick) is left out of every term (:data:`.identify_block.KICK`); without
+    q, a jump of the fit's misfit per residual degree of freedom (:data:`_JUMP`,
+    :meth:`Identifier._jumped`) starts the sums again.
 
 Identifiability (``identification.min_excitation``)
     The excitation is the RMS of α's oscillation in the band of the transforms over the memory,
@@ -63,15 +63,14 @@ import numpy as np
 
 from pitchstab_ros.physics import kernels as K  # noqa: N812
 
+from .identify_block import CROSSOVER, BlockSums
 from .identify_fit import (
     _RAMP_TERMS,
     KAPPA,
     band_excitation,
     correlation_of,
     difference_gain,
-    difference_gain_of,
     fourier_fit,
-    tustin_low_pass,
     window,
 )
 from .identify_fit import RAMP as _RAMP
@@ -97,12 +96,10 @@ _GAP_CYCLES = 0.1  # a gap in a signal longer than this fraction of a pitch peri
 _CONV_CM_ALPHA = 0.05  # converged: σ(C_mα) below this fraction of |C_mα| ...
 _CONV_DAMPING = 0.25  # ... and σ·σ(D) below this fraction of max(|C_Lα|, σ|D|) (Eq 5's bracket)
 _NOISE_D3 = 20.0  # var of the third difference of white noise / its variance
-_CROSSOVER = 0.2  # the fused α's crossover from the vane to the gyro, in units of √c_file
 _JUMP = 10.0  # a misfit this many times its running mean restarts the sums ...
 _MISFIT_RATE = 0.1  # ... a mean over about 10 updates
 _COV_RATE = 0.3  # the covariance's running mean over about 3 updates (without q)
 _MISFIT_FLOOR = 1e-4  # (a misfit of 1 % of the equation's amplitude at least)
-_KICK = 8.0  # a second difference of q beyond this many RMS of the past ones is a kick
 _LAG_WIDTHS = 8.0  # the residuals' correlation is taken over this many forgetting rates of κ
 _W2_TERMS = np.array([1.0, -6.0, 15.0, -20.0, 15.0, -6.0, 1.0])  # (1 − x)⁶: the window²
 _ZETA_SHAPE = 0.05  # the damping ratio of the noise shape without q (keeps it finite at κ = 1)
@@ -180,7 +177,7 @@ def identified_constants(vk: K.VehicleConstants, ident: Identification) -> K.Veh
     )
 
 
-class Identifier:
+class Identifier(BlockSums):
     """The online estimator (module doc): feed it the α (and q) samples and the filtered state
     at each tick; it keeps the recursive transform sums, weighted by their age in pitch cycles."""
 
@@ -197,15 +194,22 @@ class Identifier:
         self._misfit: float | None = None  # the running mean of the fit's relative misfit ...
         self._misfit_n = 0  # ... over this many updates so far
         self._cov: np.ndarray | None = None  # the running mean of the covariance
-        self._alpha = SignalSums(10)
+        # the sums of α's 10 terms and q's 2 in one array (rotated at once, combined in one product)
+        self._S = np.zeros((12, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
+        self._alpha = SignalSums(10, self._S[:10])
         self._af = np.empty(0)  # the fused α of the carried samples, rad
         self._af_t = -math.inf  # the stamp of the last fused one, s
         self._af_in = (0.0, 0.0)  # q (rad/s) and α (rad) there
-        self._q = SignalSums(2)
+        self._q = SignalSums(2, self._S[10:])
+        self._columns: tuple | None = None  # (with_q, r, the matrix of _combine)
         self._w2 = np.zeros(_W2_TERMS.size)  # Σ (k₁w)² e^(ψ(2β + m)): the stiffness's noise
-        self._noise = np.zeros(2)  # Σw (Δ³α)², Σw
-        self._q_noise = np.zeros(2)  # Σw (Δ³q)², Σw
-        self._q_d2 = np.zeros(2)  # Σw (Δ²q)², Σw: the kick detector's scale
+        self._noise = (0.0, 0.0)  # Σw (Δ³α)², Σw
+        self._q_noise = (0.0, 0.0)  # Σw (Δ³q)², Σw
+        self._q_d2 = (0.0, 0.0)  # Σw (Δ²q)², Σw: the kick detector's scale
+        self._gain_memo: tuple | None = None  # the last update's difference gains
+        self._tt_q: np.ndarray | None = None  # this update's q stamps ...
+        self._q_block: tuple | None = None  # ... and q's samples, between α's and q's sums
+        self._q_dropped = False  # α's restart cleared the sums after q's were taken
         self._cycles = 0.0
         self._tick_t: float | None = None  # the last update's tick, s
         self._last_tick: float | None = None  # the last tick, s
@@ -282,13 +286,12 @@ class Identifier:
             dphi = self._phase - self._phase_done
             om = dphi / (tk - t_prev)  # the mean rate of the phase since the last update
             rot = np.exp(-dphi * self._s)  # age the sums by Δφ, relative to the new tick
-            self._alpha.S *= rot
-            self._q.S *= rot
+            self._S *= rot
             decay = math.exp(-self._beta * dphi)
             self._w2 *= np.exp(-dphi * self._rates2)
-            self._noise *= decay
-            self._q_noise *= decay
-            self._q_d2 *= decay
+            self._noise = (self._noise[0] * decay, self._noise[1] * decay)
+            self._q_noise = (self._q_noise[0] * decay, self._q_noise[1] * decay)
+            self._q_d2 = (self._q_d2[0] * decay, self._q_d2[1] * decay)
             self._cycles = self._cycles * decay + dphi / _TWO_PI
             span = tk - t_prev
         else:
@@ -297,9 +300,12 @@ class Identifier:
         slope = (coef - prev) / span if span > 0.0 else coef * 0.0
         gap = _GAP_CYCLES * _TWO_PI / self._omega
         drop = None
+        self._tt_q = self._q_block = None
         if q is not None:
             drop = self._add_q(q[0], q[1], tk, om, gap, coef, slope)
-        self._add_alpha(t, x, tk, om, gap, coef, slope, q, drop)
+        E = self._add_alpha(t, x, tk, om, gap, coef, slope, q, drop)
+        if q is not None:
+            self._add_q_sums(tk, om, coef, slope, E)
         self.latest = self._estimate(vk, q is not None)
         return self.latest
 
@@ -311,9 +317,11 @@ class Identifier:
             return 1
         return max(1, min(_CADENCE_MAX, int(0.5 * math.pi / per_tick)))
 
-    def _restart(self, sig: SignalSums) -> None:
+    def _restart(self, sig: SignalSums) -> bool:
         """When a signal (re)started (its first samples, or after a gap): both sums start again
-        from its first stamp, so that every term of an equation covers the same stamps."""
+        from its first stamp, so that every term of an equation covers the same stamps. Whether
+        the sums were cleared."""
+        cleared = False
         if sig.restarted:
             sig.restarted = False
             if self._start is None or sig.start > self._start:
@@ -322,143 +330,9 @@ class Identifier:
                     self._w2[:] = 0.0
                     self._q.S[:] = 0.0
                     self._cov = None
+                    cleared = True
                 self._start = sig.start
-
-    def _weights(
-        self, tt: np.ndarray, span: np.ndarray, tk: float, om: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The test functions times the forgetting, the trapezoid weights and the rise of the
-        window from the start of the data (:func:`window`'s ramp the other way), n × nκ, and
-        the trapezoid weights times that rise (s), n."""
-        psi = (tt - tk) * om  # phase relative to the tick, rad (<= 0)
-        w = 0.5 * span
-        u = (tt - self._start) * (om * _RAMP)  # the phase since the start, in ramp units
-        if u.size and float(u[0]) < 40.0:
-            w = w * (1.0 - np.exp(-np.maximum(u, 0.0))) ** 3
-        # exp(ψ(β_j − iκ)) as exp(−iκψ)·(exp(β_jψ)·w): one complex exponential per κ
-        E = np.exp(np.multiply.outer(psi, self._minus_i_kappa))
-        R = np.exp(np.multiply.outer(psi, self._rates)) * w[:, None]
-        return (E[:, :, None] * R[:, None, :]).reshape(psi.size, -1), w
-
-    def _gains(self, om: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """The inverse gains of the central first and second differences on each of the sums'
-        exponentials e^(ψs) (ψ = om (t − tk), the window's four terms times e^(−iκψ)), sample
-        step ``h`` (s) and phase rate ``om`` (rad/s) of this update (:func:`difference_gain_of`):
-        the sums of the differenced terms are multiplied by them as they are added."""
-        return difference_gain_of(self._s * (om * h))
-
-    def _fused(self, T, A, q, a, om) -> np.ndarray:
-        """α through the complementary filter α̇_f = q − aα_f + ω_c(α − α_f) (the kinematics
-        of Eq 2 with the measured q; ω_c = :data:`_CROSSOVER` √c_file) at the stamps ``T`` of
-        the α samples ``A``: in the band of the pitch oscillation it is the integrated gyro, the
-        vane's noise reduced by ω_c/ω (module doc). Gravity's g cos γ/V is left out: it only
-        offsets α_f by a slowly varying trim (the trim moment's column takes it). Tustin's rule
-        prewarped at the file's frequency (:func:`.identify_fit.tustin_low_pass`)."""
-        carried = int(np.searchsorted(T, self._af_t, side="right"))
-        old = self._af[self._af.size - carried :] if carried else self._af[:0]
-        Tn, An = T[carried:], A[carried:]
-        if Tn.size == 0:
-            return old
-        qn = np.interp(Tn, q[0], q[1])
-        wc = _CROSSOVER * om
-        if carried:
-            t0, x0, (q0, a0) = T[carried - 1], float(old[-1]), self._af_in
-        else:
-            t0, x0, q0, a0 = float(Tn[0]), float(An[0]), float(qn[0]), float(An[0])
-        inp = qn + wc * An
-        prev_inp = np.concatenate(([q0 + wc * a0], inp[:-1]))
-        dt = np.diff(np.concatenate(([t0], Tn)))
-        xf = tustin_low_pass(x0, inp, prev_inp, dt, a + wc, om)
-        Af = np.concatenate((old, xf))
-        self._af, self._af_t, self._af_in = Af[-3:], float(T[-1]), (float(qn[-1]), float(An[-1]))
-        return Af
-
-    def _add_alpha(self, t, x, tk, om, gap, coef, slope, q, drop) -> None:
-        got = self._alpha.take(t, x, tk, gap, 3)
-        self._restart(self._alpha)
-        if got is None:
-            return
-        T, A = got  # the samples i = 2 .. n-2 are this tick's (centred differences)
-        span = T[3:] - T[1:-2]
-        wspan = span  # the trapezoid weights (times 2)
-        if drop is not None:  # the stamps of a kick in q: left out of every term
-            wspan = np.where((T[2:-1] >= drop[0]) & (T[2:-1] <= drop[1]), 0.0, span)
-        s = np.diff(A[1:]) / np.diff(T[1:])
-        self._h[0] = 0.5 * float(span.mean())  # the sample step, s
-        a = A[2:-1]
-        ad = (A[3:] - A[1:-2]) / span
-        add = 2.0 * (s[1:] - s[:-1]) / span
-        tt = T[2:-1]
-        Kc = coef[:, None] + np.multiply.outer(slope, tt - tk)  # the factors along the stamps
-        b0, c0, k1, g, cq, ga = Kc
-        X = np.empty((10, a.size))
-        # Eq 4 at D = C_mα = 0 is X0 + X7 + X8; the differences' terms apart (their gain in
-        # the band is corrected at the fit, see _estimate)
-        X[0] = add
-        X[7] = b0 * ad
-        X[8] = c0 * a
-        X[1] = k1 * a  # Eq 6, (V/L)²μσ(−C_mα)
-        X[2] = g * ad  # Eq 5, −(V/L)μσD ...
-        X[9] = cq * a  # ... and Eq 6, C_mq
-        X[3] = 1.0  # trim
-        af = a
-        if q is not None and q[0].size:
-            af = self._fused(T, A, q, float(coef[0]), om)[2:-1]
-        X[4] = ga * af  # the moment equation's C_mα̇ γ̇ (times −(1 − r))
-        X[5] = k1  # trim moment C_m0
-        X[6] = k1 * af  # the moment equation's stiffness, Eq 3
-        W, w = self._weights(tt, wspan, tk, om)
-        XW = X @ W
-        g1, g2 = self._gains(om, self._h[0])  # the differences' gains in the band, exact
-        XW[0] *= g2
-        XW[2] *= g1
-        XW[7] *= g1
-        self._alpha.S += XW
-        kw = k1 * w
-        self._w2 += (kw * kw) @ np.exp(np.multiply.outer((tt - tk) * om, self._rates2))
-        d3 = np.diff(A, 3)
-        wn = np.exp(self._beta * (T[3:] - tk) * om)
-        self._noise += (wn @ (d3 * d3), wn.sum())
-
-    def _add_q(self, t, x, tk, om, gap, coef, slope) -> tuple[float, float] | None:
-        """Add the q samples to the sums of the moment equation; returns the stamps (s) around
-        a kick left out (None when none): a step of q (an impulsive moment, Eq 3 does not hold
-        across it) is a second difference of q beyond :data:`_KICK` RMS of the past ones."""
-        got = self._q.take(t, x, tk, gap, 3)
-        self._restart(self._q)
-        if got is None:
-            return None
-        T, Q = got  # the samples i = 2 .. n-2 are this tick's
-        span = T[3:] - T[1:-2]
-        tt = T[2:-1]
-        d2 = Q[2:] - 2.0 * Q[1:-1] + Q[:-2]  # centred at 1 .. n-2
-        sq, sw = self._q_d2
-        drop = None
-        wspan = span
-        if sw > 0.0:
-            big = np.zeros(T.size, dtype=bool)
-            big[1:-1] = np.abs(d2) > _KICK * math.sqrt(sq / sw)
-            near = big[1:-2] | big[2:-1] | big[3:]  # a point whose difference spans the step
-            if near.any():
-                wspan = np.where(near, 0.0, span)
-                hit = tt[near]
-                h = float(span.max())
-                drop = (float(hit[0]) - 0.25 * h, float(hit[-1]) + 0.25 * h)
-                d2 = d2[~big[1:-1]]
-        wd = np.exp(self._beta * (T[-d2.size :] - tk) * om) if d2.size else d2
-        self._q_d2 += (wd @ (d2 * d2), wd.sum())
-        g = coef[3] + slope[3] * (tt - tk)
-        X = np.empty((2, tt.size))
-        X[0] = (Q[3:] - Q[1:-2]) / span  # q̇, Eq 3
-        self._h[1] = 0.5 * float(span.mean())
-        X[1] = g * Q[2:-1]  # hσρV q
-        XW = X @ self._weights(tt, wspan, tk, om)[0]
-        XW[0] *= self._gains(om, self._h[1])[0]
-        self._q.S += XW
-        d3 = np.diff(Q, 3)
-        wn = np.exp(self._beta * (T[3:] - tk) * om)
-        self._q_noise += (wn @ (d3 * d3), wn.sum())
-        return drop
+        return cleared
 
     def _noise_shape(self, vk: K.VehicleConstants, with_q: bool, noise: float) -> np.ndarray:
         """How the equation error's noise scales over κ (the equations are divided by it):
@@ -529,7 +403,7 @@ class Identifier:
         if with_q:
             sq, snq = self._q_noise
             nq2 = sq / snq / _NOISE_D3 if snq > 0.0 else 0.0
-            wc = _CROSSOVER * om
+            wc = CROSSOVER * om
             k = (float(self._coef[0]) if self._coef is not None else 0.0) + wc
             var = (wc * wc * noise * noise + nq2) / (k * k + (KAPPA * om) ** 2)
             var1 = (wc * wc * noise * noise + nq2) / (k * k + om * om)
@@ -539,27 +413,41 @@ class Identifier:
         band = om * float(KAPPA[1] - KAPPA[0]) * self._h[0] / math.pi
         return band_excitation(S_k, S_trim, Q, var, var1, band)
 
+    def _combine(self, vk: K.VehicleConstants, with_q: bool) -> np.ndarray:
+        """The equation's transforms, nκ × 6 complex: the regressors Φ (3 columns), y, and
+        the stiffness and trim moment columns of :meth:`_excitation`, each a sum of the sums'
+        terms times the window's (:data:`_RAMP_TERMS`) in one product. Without q (Eq 4):
+        Φ = (k₁α, gα̇ + c_q α, 1), y = α̈ + b₀α̇ + c₀α, stiffness k₁α; with q (Eq 3): Φ = (k₁α_f,
+        g q − (1 − r) g a α_f, k₁), y = q̇, stiffness k₁α_f (module doc)."""
+        r = ratio_of(vk)
+        got = self._columns
+        if got is None or got[0] != with_q or got[1] != r:
+            M = np.zeros((12, 6))
+            if with_q:
+                M[6, 0], M[11, 1], M[4, 1], M[5, 2], M[10, 3], M[6, 4] = 1, 1, r - 1.0, 1, 1, 1
+            else:
+                M[1, 0], M[2, 1], M[9, 1], M[3, 2], M[1, 4] = 1, 1, 1, 1, 1
+                M[[0, 7, 8], 3] = 1.0
+            M[5, 5] = 1.0
+            W = (M[:, None, :] * _RAMP_TERMS[None, :, None]).reshape(-1, 6).astype(complex)
+            got = self._columns = (with_q, r, W)
+        n = KAPPA.size
+        return self._S.reshape(12, n, -1).transpose(1, 0, 2).reshape(n, -1) @ got[2]
+
     def _estimate(self, vk: K.VehicleConstants, with_q: bool) -> Identification:
         sn, snw = self._noise
         if not snw > 0.0:
             return NOT_IDENTIFIED
         noise = math.sqrt(sn / snw / _NOISE_D3)
-        S = self._alpha.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
-        excitation, n_power = self._excitation(S[6] if with_q else S[1], S[5], noise, with_q)
+        C = self._combine(vk, with_q)
+        excitation, n_power = self._excitation(C[:, 4], C[:, 5], noise, with_q)
         cycles = self._cycles
         base = Identification(
             excitation=excitation, cycles=cycles, alpha_noise_std=noise, pitch_rate=with_q
         )
         if not (excitation >= self.min_excitation and cycles >= 1.0):
             return base
-        if with_q:
-            Sq = self._q.S.reshape(-1, KAPPA.size, _RAMP_TERMS.size) @ _RAMP_TERMS
-            r = ratio_of(vk)
-            phi = np.column_stack((S[6], Sq[1] - (1.0 - r) * S[4], S[5]))
-            y = Sq[0]
-        else:
-            phi = np.column_stack((S[1], S[2] + S[9], S[3]))
-            y = S[0] + S[7] + S[8]
+        phi, y = C[:, :3], C[:, 3]
         lam = self._noise_shape(vk, with_q, noise)
         lam /= math.sqrt(float(np.mean(lam.real**2 + lam.imag**2)))
         corr, taper, n_real = self._band(cycles)
@@ -567,7 +455,7 @@ class Identifier:
         if with_q:  # the fused α's noise in the stiffness column (errors in the variables)
             gram = np.zeros((3, 3))
             gram[0, 0] = n_power
-        fit = fourier_fit(phi, y, lam[:, None] * corr * lam.conj()[None, :], taper, n_real, gram)
+        fit = fourier_fit(phi, y, corr, taper, n_real, gram, lam)
         if fit is None:
             return base
         theta, cov, _cond = fit

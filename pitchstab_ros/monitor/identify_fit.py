@@ -7,6 +7,8 @@ Stated in docs/equations.md, "In-flight identification". Pure numpy.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -58,51 +60,110 @@ def fourier_fit(
     taper: np.ndarray | None = None,
     n_real: float | None = None,
     noise_gram: np.ndarray | None = None,
+    shape: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float] | None:
     """Least squares of the complex equations ``y`` ≈ ``phi`` θ (nκ, nκ × p; θ real) with the
-    residual correlation ``corr`` (nκ × nκ): (θ, its covariance (module doc), the condition
+    residual correlation ``corr`` (nκ × nκ; times diag(``shape``) on the left and its conjugate
+    on the right when ``shape``, nκ, is given): (θ, its covariance (module doc), the condition
     number of the column-scaled normal matrix), or None when singular. ``noise_gram`` (p × p):
     the expected Re(NᴴN) of the noise N in the columns, taken out of the normal matrix (the
     bias-compensated least squares of errors in the variables: a noisy column's own noise
-    power would shrink its coefficient by the noise's share of it)."""
+    power would shrink its coefficient by the noise's share of it).
+
+    For speed the p × p algebra is done on Python floats (3 × 3 unrolled), the sandwich's
+    middle Re(ΦᴴCΦ) as Re(ΨᴴCΨ), Ψ = diag(shape)ᴴΦ, and the residuals' Bartlett part ZᵀRZ as
+    (Z∘r)ᵀ taper (Z∘r) (test/monitor/test_identify_block.py holds it to the direct form)."""
+    n, p = phi.shape
     ph = phi.conj().T
-    G = (ph @ phi).real
+    M = (ph @ np.column_stack((phi, y))).real.tolist()  # Re Φᴴ[Φ y]
+    G = [row[:p] for row in M]
     if noise_gram is not None:
-        G = G - noise_gram
-    scale = np.sqrt(np.diag(G))
-    if not np.all(scale > 0.0):
+        G = [
+            [g - e for g, e in zip(rg, re, strict=True)]
+            for rg, re in zip(G, noise_gram.tolist(), strict=True)
+        ]
+    d = [G[i][i] for i in range(p)]
+    if not all(x > 0.0 for x in d):
         return None
-    Gs = G / np.outer(scale, scale)
-    try:
-        Gs_inv = np.linalg.inv(Gs)
-    except np.linalg.LinAlgError:
+    scale = [math.sqrt(x) for x in d]
+    Gs = [
+        [g / (si * sj) for g, sj in zip(row, scale, strict=True)]
+        for row, si in zip(G, scale, strict=True)
+    ]
+    Gs_inv = _inverse(Gs)
+    if Gs_inv is None:
         return None
-    cond = float(np.abs(Gs).sum(axis=0).max() * np.abs(Gs_inv).sum(axis=0).max())
+    cond = _norm1(Gs) * _norm1(Gs_inv)
     if not cond < _COND_MAX:
         return None
-    Ginv = Gs_inv / np.outer(scale, scale)
-    theta = Ginv @ (ph @ y).real
+    Ginv = [
+        [g / (si * sj) for g, sj in zip(row, scale, strict=True)]
+        for row, si in zip(Gs_inv, scale, strict=True)
+    ]
+    b = [row[p] for row in M]
+    theta = np.array([sum(g * x for g, x in zip(row, b, strict=True)) for row in Ginv])
     v = y - phi @ theta
-    B = (ph @ (corr @ phi)).real
-    GB = Ginv @ B
-    dof = float(np.trace(corr).real) - 0.5 * float(np.trace(GB))
+    if shape is None:
+        B = (ph @ (corr @ phi)).real.tolist()
+        trace = float(np.trace(corr).real)
+    else:
+        psi = shape.conj()[:, None] * phi
+        B = (psi.conj().T @ (corr @ psi)).real.tolist()
+        trace = float((shape.real**2 + shape.imag**2) @ corr.diagonal().real)
+    GB = _mm(Ginv, B)
+    dof = trace - 0.5 * sum(GB[i][i] for i in range(p))
     if not dof > 0.0:
         return None
-    s2 = float(v.real @ v.real + v.imag @ v.imag) / dof
-    cov = 0.5 * s2 * (GB @ Ginv)
+    r = v.view(np.float64)  # the real and imaginary parts, interleaved
+    half_s2 = 0.5 * float(r @ r) / dof
+    cov = [[half_s2 * x for x in row] for row in _mm(GB, Ginv)]
     if taper is not None:  # the residuals' own correlation over neighbouring κ (Bartlett)
-        Z = np.empty((2 * y.size, phi.shape[1]))
-        Z[0::2], Z[1::2] = phi.real, phi.imag
-        r = np.empty(2 * y.size)
-        r[0::2], r[1::2] = v.real, v.imag
-        p = phi.shape[1]
-        small = n_real / (n_real - p) if n_real is not None and n_real > p + 1.0 else y.size / dof
-        R = np.multiply.outer(r, r) * taper * small
-        cov_e = Ginv @ (Z.T @ R @ Z) @ Ginv
-        d = np.maximum(np.diag(cov), np.diag(cov_e))
+        Z = np.ascontiguousarray(phi).view(np.float64).reshape(n, p, 2)
+        Y = Z.transpose(0, 2, 1).reshape(2 * n, p) * r[:, None]
+        small = n_real / (n_real - p) if n_real is not None and n_real > p + 1.0 else n / dof
+        cov_e = _mm(_mm(Ginv, (Y.T @ (taper @ Y)).tolist()), Ginv)
+        cov_e = [[x * small for x in row] for row in cov_e]
+        for i in range(p):
+            cov_e[i][i] = max(cov[i][i], cov_e[i][i])
         cov = cov_e
-        cov[np.diag_indices_from(cov)] = d
-    return theta, cov, cond
+    return theta, np.array(cov), cond
+
+
+def _mm(a: list[list[float]], b: list[list[float]]) -> list[list[float]]:
+    """The product of two p × p matrices (lists of rows; 3 × 3 unrolled)."""
+    if len(a) != 3:
+        return (np.array(a) @ np.array(b)).tolist()
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = b
+    return [
+        [x * b00 + y * b10 + z * b20, x * b01 + y * b11 + z * b21, x * b02 + y * b12 + z * b22]
+        for x, y, z in a
+    ]
+
+
+def _norm1(a: list[list[float]]) -> float:
+    """The largest column sum of |a|."""
+    return max(sum(abs(x) for x in col) for col in zip(*a, strict=True))
+
+
+def _inverse(m: list[list[float]]) -> list[list[float]] | None:
+    """The inverse of the p × p matrix ``m`` (lists of rows; 3 × 3 by its cofactors), None when
+    singular."""
+    if len(m) != 3:
+        try:
+            return np.linalg.inv(np.array(m)).tolist()
+        except np.linalg.LinAlgError:
+            return None
+    (a, b, c), (d, e, f), (g, h, i) = m
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    if det == 0.0 or not math.isfinite(det):
+        return None
+    k = 1.0 / det
+    return [
+        [A * k, (c * h - b * i) * k, (b * f - c * e) * k],
+        [B * k, (a * i - c * g) * k, (c * d - a * f) * k],
+        [C * k, (b * g - a * h) * k, (a * e - b * d) * k],
+    ]
 
 
 def difference_gain(omega: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -46,10 +46,12 @@ class SignalSums:
 
     __slots__ = ("S", "restarted", "start", "t", "x")
 
-    def __init__(self, channels: int) -> None:
+    def __init__(self, channels: int, S: np.ndarray | None = None) -> None:
         self.t = np.empty(0)
         self.x = np.empty(0)
-        self.S = np.zeros((channels, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
+        if S is None:  # (or rows of a larger array the sums share, updated in place)
+            S = np.zeros((channels, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
+        self.S = S
         self.start = 0.0  # the first stamp of a run (after a gap), s ...
         self.restarted = False  # ... just set
 

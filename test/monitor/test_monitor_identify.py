@@ -273,7 +273,7 @@ def test_a_kick_in_q_is_left_out(monkeypatch):
     across; α goes on from the new α̇) in the middle of the record: the estimate with the kick
     is the one of the same flight without it to 0.5 %; with the kick detector and the misfit
     jump's restart off it is not."""
-    from pitchstab_ros.monitor import identify
+    from pitchstab_ros.monitor import identify, identify_block
 
     vk = VEHICLE.constants
     t, a, b, c = _flight(vk, n_s=4.0)
@@ -308,7 +308,7 @@ def test_a_kick_in_q_is_left_out(monkeypatch):
     assert kicked.identifiable
     assert kicked.Cm_damping == pytest.approx(plain.Cm_damping, rel=0.005)
     assert kicked.Cm_alpha == pytest.approx(plain.Cm_alpha, rel=0.005)
-    monkeypatch.setattr(identify, "_KICK", math.inf)
+    monkeypatch.setattr(identify_block, "KICK", math.inf)
     monkeypatch.setattr(identify, "_JUMP", math.inf)
     assert abs(last_of(a_kick, q_kick).Cm_damping / plain.Cm_damping - 1.0) > 0.5
 
