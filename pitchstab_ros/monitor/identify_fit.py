@@ -186,6 +186,10 @@ def difference_gain_of(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     are z/sinh z and (z/2)²/sinh²(z/2) (for s = −iω those of :func:`difference_gain`; the
     window's decaying terms, rates up to 3 per radian of phase, need their own)."""
     z = np.asarray(z, dtype=complex)
+    if z.size and float(np.abs(z).min()) >= 1e-8:  # (the usual case: no limit to take)
+        half = 0.5 * z
+        s2 = np.sinh(half)
+        return z / np.sinh(z), half * half / (s2 * s2)
     small = np.abs(z) < 1e-8
     zs = np.where(small, 1.0, z)
     g1 = np.where(small, 1.0, zs / np.sinh(zs))
