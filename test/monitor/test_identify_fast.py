@@ -80,21 +80,22 @@ def test_every_tick_as_before(scenario, with_q, key, factor, seed):
     idf = mon._ident.identifier
     ref = ReferenceIdentifier(idf.forgetting_factor, idf.min_excitation)
     fast = idf.update
-    seen = []
+    pairs = []
 
     def both(t, x, tk, state, vk, omega, q=None):
         ref.forgetting_factor, ref.min_excitation = idf.forgetting_factor, idf.min_excitation
         got = fast(t, x, tk, state, vk, omega, q)
-        want = ref.update(t.copy(), x.copy(), tk, state, vk, omega, q)
-        for field, a, b in zip(got._fields, got, want, strict=True):
-            _close(a, b, field)
-        seen.append(got.identifiable)
+        pairs.append((got, ref.update(t.copy(), x.copy(), tk, state, vk, omega, q)))
         return got
 
     idf.update = both
     for s in monitor_samples(sample_sensors(sc.simulate(), specs, seed)):
         mon.push(s)
-    assert len(seen) > 100 and any(seen)
+    assert mon.internal_errors == 0
+    for got, want in pairs:  # (compared here: the tick would count an assertion as an error)
+        for field, a, b in zip(got._fields, got, want, strict=True):
+            _close(a, b, field)
+    assert len(pairs) > 100 and any(got.identifiable for got, _w in pairs)
 
 
 def test_fourier_fit_as_the_direct_form():
