@@ -449,7 +449,7 @@ class Identifier(BlockSums):
             return base
         phi, y = C[:, :3], C[:, 3]
         lam = self._noise_shape(vk, with_q, noise)
-        lam /= math.sqrt(float(np.mean(lam.real**2 + lam.imag**2)))
+        lam *= 1.0 / math.sqrt(float(np.vdot(lam, lam).real) / lam.size)
         corr, taper, n_real = self._band(cycles)
         gram = None
         if with_q:  # the fused α's noise in the stiffness column (errors in the variables)

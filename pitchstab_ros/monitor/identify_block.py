@@ -33,6 +33,13 @@ _NK = KAPPA.size
 _K0 = -1j * float(KAPPA[0])
 _DK = -1j * float(KAPPA[1] - KAPPA[0])
 _NT = 4  # the window's exponentials (identify_fit._RAMP_TERMS)
+# α's ten terms: factor (a row of tick_coefficients, 6: 1) times signal (α̈, α, α̇, 1, α_f).
+# 0: α̈; 7, 8: b₀α̇, c₀α (Eq 4 at D = C_mα = 0 is 0 + 7 + 8; the differences apart: their gains
+# in the band are undone as they are added); 1: k₁α (Eq 6, (V/L)²μσ(−C_mα)); 2: gα̇ (Eq 5,
+# −(V/L)μσD) and 9: c_q α (Eq 6, C_mq); 3: the trim; 4: g a α_f (the moment equation's C_mα̇ γ̇,
+# times −(1 − r)); 5: k₁ (trim moment C_m0); 6: k₁α_f (the moment equation's stiffness, Eq 3).
+_FACTOR = np.array([6, 2, 3, 6, 5, 2, 2, 0, 1, 4])
+_SIGNAL = np.array([0, 1, 2, 3, 4, 3, 4, 2, 1, 1])
 try:  # np.interp's compiled core, without its argument conversions (float64 1-D given here)
     from numpy._core.multiarray import interp as _interp
 except ImportError:  # pragma: no cover - numpy < 2
@@ -143,30 +150,28 @@ class BlockSums:
             wspan = np.where((tt >= drop[0]) & (tt <= drop[1]), 0.0, span)
         dA = A[1:] - A[:-1]
         s = dA[1:] / (T[2:] - T[1:-1])
-        self._h[0] = 0.5 * float(span.mean())  # the sample step, s
+        m = span.size
+        self._h[0] = 0.5 * (float(span.sum()) / m)  # the sample step, s
         a = A[2:-1]
-        ad = (A[3:] - A[1:-2]) / span
-        dt = tt - tk
-        Kc = coef[:, None] + np.multiply.outer(slope, dt)  # the factors along the stamps
-        b0, c0, k1, g, cq, ga = Kc
-        X = np.empty((10, a.size))
-        # Eq 4 at D = C_mα = 0 is X0 + X7 + X8; the differences' terms apart (their gain in
-        # the band is corrected as they are added)
-        np.subtract(s[1:], s[:-1], out=X[0])
-        X[0] *= 2.0
-        X[0] /= span
-        X[7] = b0 * ad
-        X[8] = c0 * a
-        X[1] = k1 * a  # Eq 6, (V/L)²μσ(−C_mα)
-        X[2] = g * ad  # Eq 5, −(V/L)μσD ...
-        X[9] = cq * a  # ... and Eq 6, C_mq
-        X[3] = 1.0  # trim
-        af = a
+        # the factors along the stamps (tick_coefficients' six, then 1) ...
+        Kc = np.empty((7, m))
+        np.add(coef[:, None], np.multiply.outer(slope, tt - tk), out=Kc[:6])
+        Kc[6] = 1.0
+        # ... and the signals they multiply: α̈, α, α̇, 1, α_f (α without q)
+        Y = np.empty((5, m))
+        np.subtract(s[1:], s[:-1], out=Y[0])
+        Y[0] *= 2.0
+        Y[0] /= span
+        Y[1] = a
+        np.subtract(A[3:], A[1:-2], out=Y[2])
+        Y[2] /= span
+        Y[3] = 1.0
         if q is not None and q[0].size:
-            af = self._fused(T, A, q, float(coef[0]), om)[2:-1]
-        X[4] = ga * af  # the moment equation's C_mα̇ γ̇ (times −(1 − r))
-        X[5] = k1  # trim moment C_m0
-        X[6] = k1 * af  # the moment equation's stiffness, Eq 3
+            Y[4] = self._fused(T, A, q, float(coef[0]), om)[2:-1]
+        else:
+            Y[4] = a
+        X = Kc[_FACTOR] * Y[_SIGNAL]  # the terms (_FACTOR's comment)
+        k1 = Kc[2]
         R, E, psi, w = self._kernel(tt, wspan, tk, om, None)
         XW = self._transform(X, R, E)
         g1, g2 = self._gains(om, self._h[0])  # the differences' gains in the band, exact
@@ -215,7 +220,7 @@ class BlockSums:
         if d2.size:
             wd = np.exp(self._beta * (T[-d2.size :] - tk) * om)
             self._q_d2 = (sq + float(wd @ (d2 * d2)), sw + float(wd.sum()))
-        self._h[1] = 0.5 * float(span.mean())
+        self._h[1] = 0.5 * (float(span.sum()) / span.size)
         self._q_block = (T, Q, span, wspan, tt, dQ)
         self._tt_q = tt
         return drop

@@ -206,9 +206,14 @@ def tustin_low_pass(
     s → C(1 − z⁻¹)/(1 + z⁻¹), C = ω/tan(ωΔt/2), exact in gain and phase at ω and at DC (a plain
     trapezoid makes the integral (ωΔt)²/12 small in the band)."""
     half = np.minimum(0.5 * omega * dt, 1.5)
-    inv_c = np.where(half > 1e-8, np.tan(half) / max(omega, 1e-300), 0.5 * dt)  # 1/C
-    lam = (1.0 - k * inv_c) / (1.0 + k * inv_c)
-    u = (inp + prev_inp) * inv_c / (1.0 + k * inv_c)
+    if float(half.min()) > 1e-8:  # (the usual case)
+        inv_c = np.tan(half) / max(omega, 1e-300)
+    else:
+        inv_c = np.where(half > 1e-8, np.tan(half) / max(omega, 1e-300), 0.5 * dt)  # 1/C
+    kc = k * inv_c
+    den = 1.0 + kc
+    lam = (1.0 - kc) / den
+    u = (inp + prev_inp) * inv_c / den
     P = np.cumprod(lam)
     return P * (x0 + np.cumsum(u / P))
 

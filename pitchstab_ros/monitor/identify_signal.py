@@ -69,7 +69,7 @@ class SignalSums:
         xx = np.concatenate((self.x, x[lo:hi]))
         if not self.t.size:
             self.start, self.restarted = float(tt[0]), True
-        dt = np.diff(tt)
+        dt = tt[1:] - tt[:-1]
         if dt.size and float(dt.max()) > gap:
             i = int(np.flatnonzero(dt > gap)[-1]) + 1
             tt, xx = tt[i:], xx[i:]
