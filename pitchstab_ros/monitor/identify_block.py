@@ -12,7 +12,7 @@ window's four real exponentials (rows × 4 × n) are multiplied by the complex t
 (a linear one) are e^(−iκ₀ψ) times the powers of e^(−iΔκψ), a cumulative product. The test
 functions are shared by α and q when their stamps are the same. Both the rounding of the
 cumulative product (25 complex products: a few units of 1e-15) and the order of the sums differ
-from the direct product; test/monitor/test_identify_block.py holds them to the direct form.
+from the direct product; test/monitor/test_identify_fast.py holds them to the direct form.
 
 Pure numpy.
 """

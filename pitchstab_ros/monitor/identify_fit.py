@@ -72,7 +72,7 @@ def fourier_fit(
 
     For speed the p × p algebra is done on Python floats (3 × 3 unrolled), the sandwich's
     middle Re(ΦᴴCΦ) as Re(ΨᴴCΨ), Ψ = diag(shape)ᴴΦ, and the residuals' Bartlett part ZᵀRZ as
-    (Z∘r)ᵀ taper (Z∘r) (test/monitor/test_identify_block.py holds it to the direct form)."""
+    (Z∘r)ᵀ taper (Z∘r) (test/monitor/test_identify_fast.py holds it to the direct form)."""
     n, p = phi.shape
     ph = phi.conj().T
     M = (ph @ np.column_stack((phi, y))).real.tolist()  # Re Φᴴ[Φ y]

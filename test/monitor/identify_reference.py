@@ -1,8 +1,8 @@
 """The in-flight identification's estimator as it was before it was made faster (pitchstab_ros
-at b11f50f: identify.py's Identifier, identify_fit.py's fourier_fit, difference_gain_of and
-band_excitation,
-identify_signal.py's SignalSums), kept unchanged as the reference of test_identify_fast.py. The
-constants and the functions that were not changed are imported from the package."""
+at b11f50f: identify.py's Identifier, identify_fit.py's fourier_fit and difference_gain_of,
+identify_signal.py's SignalSums), kept unchanged as the reference of
+test_identify_fast.py. The constants and the functions that were not changed are imported from
+the package."""
 
 from __future__ import annotations
 
@@ -32,6 +32,7 @@ from pitchstab_ros.monitor.identify_fit import (
     _COND_MAX,
     _RAMP_TERMS,
     KAPPA,
+    band_excitation,
     correlation_of,
     tustin_low_pass,
 )
@@ -108,25 +109,6 @@ def difference_gain_of(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s2 = np.sinh(0.5 * zs)
     g2 = np.where(small, 1.0, (0.5 * zs) ** 2 / (s2 * s2))
     return g1, g2
-
-
-def band_excitation(
-    S_k: np.ndarray, S_trim: np.ndarray, Q: float, var: np.ndarray, var1: float, band: float
-) -> tuple[float, float]:
-    """(excitation, expected noise power Σ_κ E|N(κ)|²) of a column's transforms ``S_k`` (nκ):
-    less their least-squares multiple of the trim's ``S_trim`` (the window's leak of the mean
-    into the band), RMS² = band·(Σ|X|²/Q − Σ var) by Parseval over the κ grid (band = ωΔκh/π,
-    h the sample step, s; Q = Σ(fw)²Δt² the noise power of a transform per unit variance),
-    divided by the noise variance ``var1`` at κ = 1; ``var`` (nκ) the noise's per-sample
-    variance at κω."""
-    n_t = float(np.vdot(S_trim, S_trim).real)
-    osc = S_k - (float(np.vdot(S_trim, S_k).real) / n_t) * S_trim if n_t > 0.0 else S_k
-    power = float(np.vdot(osc, osc).real) / Q
-    n_var = float(np.sum(var))
-    rms2 = band * (power - n_var)
-    if not rms2 > 0.0:
-        return 0.0, Q * n_var
-    return (float(np.sqrt(rms2 / var1)) if var1 > 0.0 else float("inf")), Q * n_var
 
 
 class ReferenceSignalSums:
