@@ -210,6 +210,7 @@ class Identifier(BlockSums):
         self._tt_q: np.ndarray | None = None  # this update's q stamps ...
         self._q_block: tuple | None = None  # ... and q's samples, between α's and q's sums
         self._q_dropped = False  # α's restart cleared the sums after q's were taken
+        self._q_noise_only: tuple | None = None  # q's block when its terms went with α's
         self._cycles = 0.0
         self._tick_t: float | None = None  # the last update's tick, s
         self._last_tick: float | None = None  # the last tick, s
@@ -300,7 +301,7 @@ class Identifier(BlockSums):
         slope = (coef - prev) / span if span > 0.0 else coef * 0.0
         gap = _GAP_CYCLES * _TWO_PI / self._omega
         drop = None
-        self._tt_q = self._q_block = None
+        self._tt_q = self._q_block = self._q_noise_only = None
         if q is not None:
             drop = self._add_q(q[0], q[1], tk, om, gap, coef, slope)
         E = self._add_alpha(t, x, tk, om, gap, coef, slope, q, drop)

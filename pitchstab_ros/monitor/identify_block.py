@@ -40,6 +40,8 @@ _NT = 4  # the window's exponentials (identify_fit._RAMP_TERMS)
 # times −(1 − r)); 5: k₁ (trim moment C_m0); 6: k₁α_f (the moment equation's stiffness, Eq 3).
 _FACTOR = np.array([6, 2, 3, 6, 5, 2, 2, 0, 1, 4])
 _SIGNAL = np.array([0, 1, 2, 3, 4, 3, 4, 2, 1, 1])
+_FACTOR_Q = np.append(_FACTOR, (6, 3))  # with q's q̇ (times 1) and g q (Eq 3)
+_SIGNAL_Q = np.append(_SIGNAL, (5, 6))
 try:  # np.interp's compiled core, without its argument conversions (float64 1-D given here)
     from numpy._core.multiarray import interp as _interp
 except ImportError:  # pragma: no cover - numpy < 2
@@ -133,6 +135,41 @@ class BlockSums:
         self._af, self._af_t, self._af_in = Af[-3:], float(T[-1]), (float(qn[-1]), float(An[-1]))
         return Af
 
+    def _terms(self, T, A, s, span, tt, tk, coef, slope, q, om, blk) -> tuple:
+        """(α's ten terms at the stamps ``tt`` (and q's two when ``blk``, q's block of the same
+        stamps and weights, is given), the factors along the stamps, 7 × n)."""
+        m = span.size
+        a = A[2:-1]
+        # the factors along the stamps (tick_coefficients' six, then 1) ...
+        Kc = np.empty((7, m))
+        np.add(coef[:, None], np.multiply.outer(slope, tt - tk), out=Kc[:6])
+        Kc[6] = 1.0
+        # ... and the signals they multiply: α̈, α, α̇, 1, α_f (α without q); q̇, q when q's
+        # terms go into the same product (the same stamps and weights: q's sums, rows 10, 11)
+        Y = np.empty((5 if blk is None else 7, m))
+        np.subtract(s[1:], s[:-1], out=Y[0])
+        Y[0] *= 2.0
+        Y[0] /= span
+        Y[1] = a
+        np.subtract(A[3:], A[1:-2], out=Y[2])
+        Y[2] /= span
+        Y[3] = 1.0
+        if q is not None and q[0].size:
+            Y[4] = self._fused(T, A, q, float(coef[0]), om)[2:-1]
+        else:
+            Y[4] = a
+        if blk is not None:
+            Q, span_q = blk[1], blk[2]
+            np.subtract(Q[3:], Q[1:-2], out=Y[5])
+            Y[5] /= span_q  # q̇, Eq 3
+            Y[6] = Q[2:-1]
+            X = Kc[_FACTOR_Q] * Y[_SIGNAL_Q]  # and hσρV q
+            self._q_block = None  # (its noise is added in _add_q_sums)
+            self._q_noise_only = blk
+        else:
+            X = Kc[_FACTOR] * Y[_SIGNAL]  # the terms (_FACTOR's comment)
+        return X, Kc
+
     def _add_alpha(self, t, x, tk, om, gap, coef, slope, q, drop) -> np.ndarray | None:
         """Add the α samples up to ``tk`` to the sums (Eq 4's terms and the moment equation's
         α columns, module doc of :mod:`.identify`), the window² sums of the stiffness column
@@ -152,25 +189,11 @@ class BlockSums:
         s = dA[1:] / (T[2:] - T[1:-1])
         m = span.size
         self._h[0] = 0.5 * (float(span.sum()) / m)  # the sample step, s
-        a = A[2:-1]
-        # the factors along the stamps (tick_coefficients' six, then 1) ...
-        Kc = np.empty((7, m))
-        np.add(coef[:, None], np.multiply.outer(slope, tt - tk), out=Kc[:6])
-        Kc[6] = 1.0
-        # ... and the signals they multiply: α̈, α, α̇, 1, α_f (α without q)
-        Y = np.empty((5, m))
-        np.subtract(s[1:], s[:-1], out=Y[0])
-        Y[0] *= 2.0
-        Y[0] /= span
-        Y[1] = a
-        np.subtract(A[3:], A[1:-2], out=Y[2])
-        Y[2] /= span
-        Y[3] = 1.0
-        if q is not None and q[0].size:
-            Y[4] = self._fused(T, A, q, float(coef[0]), om)[2:-1]
-        else:
-            Y[4] = a
-        X = Kc[_FACTOR] * Y[_SIGNAL]  # the terms (_FACTOR's comment)
+        blk = self._q_block
+        joint = (
+            blk is not None and not self._q_dropped and _same(tt, blk[4]) and _same(wspan, blk[3])
+        )
+        X, Kc = self._terms(T, A, s, span, tt, tk, coef, slope, q, om, blk if joint else None)
         k1 = Kc[2]
         R, E, psi, w = self._kernel(tt, wspan, tk, om, None)
         XW = self._transform(X, R, E)
@@ -178,7 +201,11 @@ class BlockSums:
         XW[0] *= g2
         XW[2] *= g1
         XW[7] *= g1
-        self._alpha.S.reshape(10, _NK, _NT).__iadd__(XW)
+        if joint:
+            XW[10] *= self._gains(om, self._h[1])[0]
+            self._S.reshape(12, _NK, _NT).__iadd__(XW)
+        else:
+            self._alpha.S.reshape(10, _NK, _NT).__iadd__(XW)
         kw = k1 * w
         self._w2 += (kw * kw) @ np.exp(np.multiply.outer(psi, self._rates2))
         d2 = dA[1:] - dA[:-1]
@@ -229,8 +256,11 @@ class BlockSums:
         """The second half of :meth:`_add_q`: q̇ and hσρV q into the sums, the noise's third
         differences; ``E`` the test functions at q's stamps when α's are the same (else None)."""
         blk = self._q_block
-        if blk is None:
-            return
+        summed = blk is None
+        if summed:  # (q's terms went into α's product: only its noise is left)
+            blk, self._q_noise_only = self._q_noise_only, None
+            if blk is None:
+                return
         T, Q, span, wspan, tt, dQ = blk
         self._q_block = None
         d2 = dQ[1:] - dQ[:-1]
@@ -240,7 +270,7 @@ class BlockSums:
             self._q_noise[0] + float(wn @ (d3 * d3)),
             self._q_noise[1] + float(wn.sum()),
         )
-        if self._q_dropped:  # α restarted the sums after q's were added (as they were)
+        if summed or self._q_dropped:  # (dropped: α restarted the sums after q's were added)
             return
         X = np.empty((2, tt.size))
         np.subtract(Q[3:], Q[1:-2], out=X[0])
