@@ -10,7 +10,8 @@ For speed (issue 13's tick budget) the n × nκ × 4 kernel is never formed: the
 window's four real exponentials (rows × 4 × n) are multiplied by the complex test functions
 (n × nκ, viewed as n × 2nκ reals) in one real matrix product; the test functions at the κ grid
 (a linear one) are e^(−iκ₀ψ) times the powers of e^(−iΔκψ), a cumulative product. The test
-functions are shared by α and q when their stamps are the same. Both the rounding of the
+functions are shared by α and q when their stamps are the same, and q's two terms go into α's
+product when their weights are the same too (no kick left out). Both the rounding of the
 cumulative product (25 complex products: a few units of 1e-15) and the order of the sums differ
 from the direct product; test/monitor/test_identify_fast.py holds them to the direct form.
 
