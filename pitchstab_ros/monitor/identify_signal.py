@@ -46,10 +46,12 @@ class SignalSums:
 
     __slots__ = ("S", "restarted", "start", "t", "x")
 
-    def __init__(self, channels: int) -> None:
+    def __init__(self, channels: int, S: np.ndarray | None = None) -> None:
         self.t = np.empty(0)
         self.x = np.empty(0)
-        self.S = np.zeros((channels, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
+        if S is None:  # (or rows of a larger array the sums share, updated in place)
+            S = np.zeros((channels, KAPPA.size * _RAMP_TERMS.size), dtype=complex)
+        self.S = S
         self.start = 0.0  # the first stamp of a run (after a gap), s ...
         self.restarted = False  # ... just set
 
@@ -67,7 +69,7 @@ class SignalSums:
         xx = np.concatenate((self.x, x[lo:hi]))
         if not self.t.size:
             self.start, self.restarted = float(tt[0]), True
-        dt = np.diff(tt)
+        dt = tt[1:] - tt[:-1]
         if dt.size and float(dt.max()) > gap:
             i = int(np.flatnonzero(dt > gap)[-1]) + 1
             tt, xx = tt[i:], xx[i:]
