@@ -13,9 +13,11 @@ SummaryOffset records and a Footer with the summary CRC. The tests read its file
 
 from __future__ import annotations
 
+import contextlib
 import struct
+import threading
 import zlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import IO
 
 import lz4.frame
@@ -23,6 +25,7 @@ import zstandard
 
 from .errors import BagError
 from .mcap_records import (
+    CHUNK_TIMES,
     MAGIC,
     MESSAGE_RECORD,
     OP_CHANNEL,
@@ -46,6 +49,9 @@ from .mcap_records import (
 )
 
 ZSTD_LEVEL = 1
+# A chunk of at least this many bytes is compressed (and its CRC taken) in a worker thread while
+# the next one fills: zstd and zlib release the GIL. The bytes written are the same.
+BACKGROUND_MIN = 1 << 16
 
 
 def _str(s: str) -> bytes:
@@ -118,7 +124,8 @@ class McapFileWriter:
         self._count = 0
         self._t_min = TIME_MAX
         self._t_max = 0
-        self._new_chunk()
+        self._pending: _Chunk | None = None  # the chunk compressing in the background
+        self._started: _Chunk | None = None  # the last chunk started in the background
         self._write(MAGIC)
         self._write(_record(OP_HEADER, _str(profile) + _str(library)))
 
@@ -131,12 +138,11 @@ class McapFileWriter:
         self._buf.clear()
         for idx in self._index.values():
             idx.clear()
-        self._c_min = TIME_MAX
-        self._c_max = 0
 
     # -- records -----------------------------------------------------------------------------
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
         """Write a Schema record; returns its id (1, 2, ...)."""
+        self._write_pending()  # the records in the order they were made
         self._n_schemas += 1
         sid = self._n_schemas
         rec = _record(OP_SCHEMA, U16.pack(sid) + _str(name) + _str(encoding) + _bytes(data))
@@ -148,6 +154,7 @@ class McapFileWriter:
         self, topic: str, message_encoding: str, schema_id: int, metadata: Mapping[str, str]
     ) -> int:
         """Write a Channel record; returns its id (1, 2, ...)."""
+        self._write_pending()
         self._n_channels += 1
         cid = self._n_channels
         body = (
@@ -180,22 +187,18 @@ class McapFileWriter:
 
         Raises KeyError for a channel id :meth:`add_channel` did not return."""
         idx = self._index[channel_id]
-        buf = self._buf
-        pack = MESSAGE_RECORD.pack
+        buf = self._buf  # (the one chunk buffer and index list, cleared per chunk)
+        extend, append, pack = buf.extend, idx.append, MESSAGE_RECORD.pack
         chunk_size = self._chunk_size
 
         def add(log_time: int, data: bytes | memoryview) -> None:
             if self.closed_reason is not None:
                 raise BagError(self.closed_reason)
             off = len(buf)
-            buf.extend(pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time, log_time))
-            buf.extend(data)
-            idx.append(log_time)
-            idx.append(off)
-            if log_time < self._c_min:  # noqa: PLR1730 - hot path, min() is slower
-                self._c_min = log_time
-            if log_time > self._c_max:  # noqa: PLR1730 - hot path, max() is slower
-                self._c_max = log_time
+            extend(pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time, log_time))
+            extend(data)
+            append(log_time)  # the chunk's first and last times are taken at its flush
+            append(off)
             if len(buf) >= chunk_size:
                 self._flush_chunk()
 
@@ -204,6 +207,7 @@ class McapFileWriter:
     def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
         """Write a Metadata record (outside chunks) and remember its index entry."""
         self._flush_chunk()
+        self._write_pending()
         rec = _record(OP_METADATA, _str(name) + _map(metadata))
         start = self._pos
         self._write(rec)
@@ -213,75 +217,82 @@ class McapFileWriter:
         )
 
     def _flush_chunk(self) -> None:
-        """Write the buffered chunk, its message indexes, and remember its chunk index entry.
+        """Close the buffered chunk: its records, message indexes and chunk index entry are
+        written now, or, for a chunk of at least :data:`BACKGROUND_MIN` bytes, once its
+        compression in a worker thread is done (at the next flush, :meth:`add_metadata` or
+        :meth:`finish`; the file's bytes are the same).
 
-        Everything is built first and written with one write, and only then are the counts
-        taken and the buffer cleared: an exception raised while the chunk is built (a
-        KeyboardInterrupt landing in the compression) leaves the writer as it was, the chunk
-        still buffered and written once at :meth:`finish`.
+        Everything is built first and only then are the counts taken and the buffer cleared:
+        an exception raised while the chunk is built (a KeyboardInterrupt landing in the
+        compression or in waiting for the previous chunk) leaves the writer as it was, the
+        chunk still buffered and written once at :meth:`finish`.
         """
         buf = self._buf
         if not buf:
             return
-        records = bytes(buf)
-        crc = zlib.crc32(records)
-        if self._compression == "zstd":
-            assert self._zstd is not None
-            payload = self._zstd.compress(records)
-        elif self._compression == "lz4":
-            payload = lz4.frame.compress(records)
+        chunk = _Chunk(bytes(buf), self._index, self._compression, self._zstd)
+        self._write_pending()
+        if self._started is not None:  # one compression at a time (they share the compressor)
+            self._started.join()
+        if len(chunk.records) >= BACKGROUND_MIN:
+            self._started = chunk
+            chunk.start()
         else:
-            payload = records
-        c_min, c_max = self._c_min, self._c_max
+            self._write_chunk(chunk)
+        # The state changes: the counts and a cleared buffer.
+        self._new_chunk()
+        self._n_chunks += 1
+        for cid, n in chunk.counts:
+            self._channel_counts[cid] += n
+            self._count += n
+        self._t_min = min(self._t_min, chunk.t_min)
+        self._t_max = max(self._t_max, chunk.t_max)
+        if chunk.ident is not None:
+            self._pending = chunk
+
+    def _write_pending(self) -> None:
+        """Write the chunk compressing in the background, if any (waits for it)."""
+        chunk = self._pending
+        if chunk is not None:
+            self._write_chunk(chunk)
+
+    def _write_chunk(self, chunk: _Chunk) -> None:
+        """Write a chunk record and its message indexes with one write; remember its chunk
+        index entry."""
+        crc, payload = chunk.result()
+        records = chunk.records
         head = (
-            U64.pack(c_min)
-            + U64.pack(c_max)
+            CHUNK_TIMES.pack(chunk.t_min, chunk.t_max)
             + U64.pack(len(records))
             + U32.pack(crc)
             + _str(self._compression)
             + U64.pack(len(payload))
         )
         chunk_start = self._pos
-        parts = [RECORD.pack(OP_CHUNK, len(head) + len(payload)), head, payload]
         chunk_len = RECORD.size + len(head) + len(payload)
+        parts = [RECORD.pack(OP_CHUNK, len(head) + len(payload)), head, payload]
         pos = index_start = chunk_start + chunk_len
         offsets = []
-        counts = []
-        for cid in sorted(self._index):
-            flat = self._index[cid]
-            if not flat:
-                continue
-            counts.append((cid, len(flat) // 2))
-            entries = struct.pack(f"<{len(flat)}Q", *flat)
-            rec = _record(OP_MESSAGE_INDEX, U16.pack(cid) + _bytes(entries))
-            offsets.append((cid, pos))
+        for cid, rec in chunk.indexes:
+            offsets.append(U16.pack(cid) + U64.pack(pos))
             parts.append(rec)
             pos += len(rec)
-        index_len = pos - index_start
-        off_map = b"".join(U16.pack(c) + U64.pack(o) for c, o in offsets)
+        off_map = b"".join(offsets)
         chunk_index = _record(
             OP_CHUNK_INDEX,
-            U64.pack(c_min)
-            + U64.pack(c_max)
+            CHUNK_TIMES.pack(chunk.t_min, chunk.t_max)
             + U64.pack(chunk_start)
             + U64.pack(chunk_len)
             + U32.pack(len(off_map))
             + off_map
-            + U64.pack(index_len)
+            + U64.pack(pos - index_start)
             + _str(self._compression)
             + U64.pack(len(payload))
             + U64.pack(len(records)),
         )
-        # The state changes: one write, then the counts and a cleared buffer.
         self._write(b"".join(parts))
-        self._new_chunk()
+        self._pending = None
         self._chunk_indexes.append(chunk_index)
-        self._n_chunks += 1
-        for cid, n in counts:
-            self._channel_counts[cid] += n
-            self._count += n
-        self._t_min = min(self._t_min, c_min)
-        self._t_max = max(self._t_max, c_max)
 
     # -- finishing ---------------------------------------------------------------------------
     def finish(self) -> None:
@@ -289,6 +300,7 @@ class McapFileWriter:
         if self.closed_reason is None:
             self.closed_reason = "the MCAP file is finished"
         self._flush_chunk()
+        self._write_pending()
         self._write(_record(OP_DATA_END, U32.pack(0)))
         summary_start = self._pos
         summary = bytearray()
@@ -351,5 +363,71 @@ class McapFileWriter:
             return None
         lo, hi = self._t_min, self._t_max
         if self._buf:
-            lo, hi = min(lo, self._c_min), max(hi, self._c_max)
+            c_min, c_max = _times(self._index.values())
+            lo, hi = min(lo, c_min), max(hi, c_max)
         return lo, hi
+
+
+def _times(flats: Iterable[list[int]]) -> tuple[int, int]:
+    """The first and last log time of a chunk's index lists ``[t0, off0, t1, off1, ...]``."""
+    lo, hi = TIME_MAX, 0
+    for flat in flats:
+        if flat:
+            times = flat[0::2]
+            t0, t1 = min(times), max(times)
+            lo, hi = min(lo, t0), max(hi, t1)
+    return lo, hi
+
+
+class _Chunk(threading.Thread):
+    """One chunk's records, its times, message index records and counts (built at once); its
+    CRC and compressed payload computed by :meth:`result`, or in this thread once started."""
+
+    def __init__(
+        self,
+        records: bytes,
+        index: dict[int, list[int]],
+        compression: str,
+        zstd: zstandard.ZstdCompressor | None,
+    ) -> None:
+        super().__init__(name="mcap-chunk", daemon=True)
+        self.records = records
+        self._compression = compression
+        self._zstd = zstd
+        self.t_min, self.t_max = _times(index.values())
+        self.counts: list[tuple[int, int]] = []
+        self.indexes: list[tuple[int, bytes]] = []  # (channel id, MessageIndex record)
+        for cid in sorted(index):
+            flat = index[cid]
+            if flat:
+                self.counts.append((cid, len(flat) // 2))
+                entries = struct.pack(f"<{len(flat)}Q", *flat)
+                self.indexes.append(
+                    (cid, _record(OP_MESSAGE_INDEX, U16.pack(cid) + _bytes(entries)))
+                )
+        self._out: tuple[int, bytes] | None = None
+
+    def _compute(self) -> tuple[int, bytes]:
+        records = self.records
+        crc = zlib.crc32(records)
+        if self._compression == "zstd":
+            assert self._zstd is not None
+            payload = self._zstd.compress(records)
+        elif self._compression == "lz4":
+            payload = lz4.frame.compress(records)
+        else:
+            payload = records
+        return crc, payload
+
+    def run(self) -> None:
+        with contextlib.suppress(BaseException):  # result() then computes it again, raising there
+            self._out = self._compute()
+
+    def result(self) -> tuple[int, bytes]:
+        """(CRC, payload): waits for the thread if started; computed here if it was not, or if
+        it failed (an exception raised here leaves the chunk to be written later)."""
+        if self.ident is not None:
+            self.join()
+        if self._out is None:
+            self._out = self._compute()
+        return self._out

@@ -41,8 +41,19 @@ def _write(path: Path, compression: str) -> list[tuple[str, int, float]]:
     return written
 
 
+@pytest.fixture(params=[False, True], ids=["inline", "background"])
+def background(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> bool:
+    """Every chunk compressed in the flushing thread, or every chunk in a worker thread."""
+    from pitchstab_ros.bag import _mcap
+
+    monkeypatch.setattr(_mcap, "BACKGROUND_MIN", 0 if request.param else 1 << 62)
+    return request.param
+
+
 @pytest.mark.parametrize("compression", ["", "zstd", "lz4"])
-def test_mcap_library_reads_everything_with_crcs(tmp_path: Path, compression: str) -> None:
+def test_mcap_library_reads_everything_with_crcs(
+    tmp_path: Path, compression: str, background: bool
+) -> None:
     bag = tmp_path / "w"
     written = _write(bag, compression)
     (f,) = bag.glob("*.mcap")
@@ -67,7 +78,7 @@ def test_mcap_library_reads_everything_with_crcs(tmp_path: Path, compression: st
 
 
 @pytest.mark.parametrize("compression", ["", "zstd"])
-def test_indexes_point_at_the_records(tmp_path: Path, compression: str) -> None:
+def test_indexes_point_at_the_records(tmp_path: Path, compression: str, background: bool) -> None:
     bag = tmp_path / "w"
     _write(bag, compression)
     (f,) = bag.glob("*.mcap")
@@ -148,14 +159,44 @@ def test_rosbags_reads_the_bag(tmp_path: Path) -> None:
     )
 
 
-@pytest.mark.parametrize("where", ["compression", "message index"])
+@pytest.mark.parametrize("compression", ["", "zstd", "lz4"])
+def test_chunks_compressed_in_the_background_are_the_same_bytes(
+    tmp_path: Path, compression: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A chunk compressed in a worker thread (written at the next flush) gives the file the
+    same bytes as one compressed at its flush; 1 MiB chunks of the default size too."""
+    from pitchstab_ros.bag import _mcap
+
+    files = []
+    for side, at in (("inline", 1 << 62), ("background", 0)):
+        monkeypatch.setattr(_mcap, "BACKGROUND_MIN", at)
+        bag = tmp_path / side / "w"
+        _write(bag, compression)
+        files.append((bag / "w_0.mcap").read_bytes())
+        big = tmp_path / side / "big"
+        with BagWriter(big, compression=compression) as w:
+            w.add_topic("/a", "std_msgs/msg/Float64")
+            for i in range(150_000):
+                w.write_serialized("/a", 1000 * i, struct.pack("<4xd", float(i % 977)))
+        files.append((big / "big_0.mcap").read_bytes())
+    assert files[0] == files[2] and files[1] == files[3]
+    reader = make_reader(BytesIO(files[3]), validate_crcs=True)
+    assert reader.get_summary().statistics.message_count == 150_000
+    assert len(reader.get_summary().chunk_indexes) > 2
+
+
+@pytest.mark.parametrize("where", ["compression", "message index", "background wait"])
 def test_an_exception_inside_a_chunk_flush_leaves_the_writer_consistent(
     where: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """A KeyboardInterrupt raised while a chunk is being built (in its compression, or in
-    packing its message indexes) changes nothing: the chunk stays buffered, and the finished
-    file holds every message once, its statistics counting what its chunks hold."""
+    """A KeyboardInterrupt raised while a chunk is being built (in its compression, in
+    packing its message indexes, or in waiting for the chunk before it to compress in the
+    background) changes nothing: the chunk stays buffered, and the finished file holds every
+    message once, its statistics counting what its chunks hold."""
     from pitchstab_ros.bag import _mcap
+
+    if where == "background wait":
+        monkeypatch.setattr(_mcap, "BACKGROUND_MIN", 0)
 
     out = BytesIO()
     w = _mcap.McapFileWriter(out, profile="ros2", library="test", chunk_size=400)
@@ -176,8 +217,10 @@ def test_an_exception_inside_a_chunk_flush_leaves_the_writer_consistent(
     if where == "compression":
         zstd = w._zstd
         w._zstd = type("Z", (), {"compress": staticmethod(interrupting(zstd.compress))})()
-    else:
+    elif where == "message index":
         monkeypatch.setattr(_mcap, "_bytes", interrupting(_mcap._bytes))
+    else:
+        monkeypatch.setattr(_mcap._Chunk, "result", interrupting(_mcap._Chunk.result))
     n = 200
     for i in range(n):
         # the message was added before the flush: go on, as the replay does
@@ -193,3 +236,35 @@ def test_an_exception_inside_a_chunk_flush_leaves_the_writer_consistent(
     assert st.message_count == n and st.channel_message_counts[cid] == n
     out.seek(0)
     assert sum(1 for _ in NonSeekingReader(out, validate_crcs=True).iter_messages()) == n
+
+
+def test_a_compression_failing_in_the_background_is_done_again_at_the_write(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The worker thread's compression raises (once): the chunk is compressed again when it is
+    written, and the file holds every message once, its CRCs valid."""
+    from pitchstab_ros.bag import _mcap
+
+    monkeypatch.setattr(_mcap, "BACKGROUND_MIN", 0)
+    out = BytesIO()
+    w = _mcap.McapFileWriter(out, profile="ros2", library="test", chunk_size=400)
+    zstd = w._zstd
+    failed = []
+
+    def compress(data: bytes) -> bytes:
+        if not failed:
+            failed.append(True)
+            raise MemoryError
+        return zstd.compress(data)
+
+    w._zstd = type("Z", (), {"compress": staticmethod(compress)})()
+    sid = w.add_schema("std_msgs/msg/Float64", "ros2msg", b"float64 data")
+    write = w.message_writer(w.add_channel("/a", "cdr", sid, {}))
+    for i in range(200):
+        write(1000 + i, struct.pack("<4xd", float(i)))
+    w.finish()
+    assert failed
+    out.seek(0)
+    reader = make_reader(out, validate_crcs=True)
+    assert [m.log_time for _, _, m in reader.iter_messages()] == [1000 + i for i in range(200)]
+    assert reader.get_summary().statistics.message_count == 200
