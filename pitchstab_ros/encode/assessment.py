@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Iterable
 from operator import attrgetter
 
-from pitchstab_ros.monitor import Assessment, StatusFields
+from pitchstab_ros.monitor import Assessment, StatusFields, multiarray_fields
 from pitchstab_ros.monitor.types import COEFFICIENT_LABELS, FORECAST_LABELS
 
-from .arrays import MultiArrayEncoder
+from .arrays import MultiArrayEncoder, encode_multiarray
 from .envelope import EnvelopeEncoder
 from .status import encode_diagnostic_array, encode_status
 
@@ -26,7 +26,8 @@ class AssessmentEncoder:
     """Encoders of one publisher set (the node's, or one output bag's), with their buffers.
 
     ``~/warning`` is :meth:`status`, ``~/coefficients`` :meth:`coefficients`, ``~/forecast``
-    :meth:`forecast`, ``~/envelope`` :meth:`envelope`, ``/diagnostics`` :meth:`diagnostics`.
+    :meth:`forecast`, ``~/envelope`` :meth:`envelope`, ``~/identification``
+    :meth:`identification`, ``/diagnostics`` :meth:`diagnostics`.
     Every method returns ``bytes`` (the encapsulation header included) that rclpy's
     ``Publisher.publish`` and the bag writer's ``write_serialized`` take as they are.
     """
@@ -39,6 +40,7 @@ class AssessmentEncoder:
         self._envelope = EnvelopeEncoder()
         self._coefficient_values = attrgetter(*COEFFICIENT_LABELS)
         self._forecast_values = attrgetter(*FORECAST_LABELS)
+        self._no_identification = b""  # the bytes without identification (the same each tick)
 
     @staticmethod
     def status(fields: StatusFields, hardware_id: str = "") -> bytes:
@@ -56,6 +58,16 @@ class AssessmentEncoder:
     def envelope(self, a: Assessment) -> bytes:
         """trajectory_msgs/msg/JointTrajectory of the predicted envelope."""
         return self._envelope.encode(a)
+
+    def identification(self, a: Assessment) -> bytes:
+        """std_msgs/msg/Float64MultiArray of ``multiarray_fields(a, "identification")`` (the
+        node's ``encode_multiarray`` of them); without identification the same bytes every
+        tick, encoded once."""
+        if a.identification:
+            return encode_multiarray(*multiarray_fields(a, "identification"))
+        if not self._no_identification:
+            self._no_identification = encode_multiarray(*multiarray_fields(a, "identification"))
+        return self._no_identification
 
     @staticmethod
     def diagnostics(

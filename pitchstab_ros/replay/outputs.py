@@ -14,7 +14,7 @@ import math
 from collections.abc import Sequence
 
 from pitchstab_ros.bag import BagWriter, QosProfile
-from pitchstab_ros.encode import AssessmentEncoder, EncodeError, encode_multiarray
+from pitchstab_ros.encode import AssessmentEncoder, EncodeError
 from pitchstab_ros.monitor import (
     OUTPUT_TOPICS,
     Assessment,
@@ -23,7 +23,6 @@ from pitchstab_ros.monitor import (
     StatusFields,
     WarningGate,
     diagnostic_statuses,
-    multiarray_fields,
     warning_status,
 )
 from pitchstab_ros.monitor.outputs import resolve_topic
@@ -119,8 +118,7 @@ class NodeOutputs:
                 key = "envelope"
                 self._envelope(t_ns, enc.envelope(a))
                 key = "identification"
-                ident = multiarray_fields(a, "identification")  # as the node publishes it
-                self._identification(t_ns, encode_multiarray(*ident))
+                self._identification(t_ns, enc.identification(a))
             except EncodeError as exc:
                 raise self._failed(key, exc, t_ns) from None
             self.ticks += 1

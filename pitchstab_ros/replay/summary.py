@@ -17,7 +17,7 @@ from typing import Any
 from pitchstab_ros.monitor import Assessment, Level
 from pitchstab_ros.monitor.identify import IDENTIFICATION_LABELS
 
-TRACE_FIELDS: tuple[str, ...] = (
+TRACE_FIELDS: tuple[str, ...] = (  # t, now, level first (Trace.add writes them so)
     "t",
     "now",
     "level",
@@ -62,10 +62,9 @@ class Trace:
     """Assessments in tick order, as columns (``cols[name]`` arrays) plus the events."""
 
     def __init__(self) -> None:
-        self.cols: dict[str, array[float]] = {k: array("d") for k in TRACE_FIELDS}
-        fields = [k for k in TRACE_FIELDS if k not in ("now", "level")]  # Assessment's own
-        self._columns = [self.cols[k] for k in fields]
-        self._values = attrgetter(*fields)
+        # one row of TRACE_FIELDS per tick, appended at once (the columns are its strides)
+        self._rows: array[float] = array("d")
+        self._values = attrgetter(*TRACE_FIELDS[3:])  # Assessment's own, after t, now, level
         self.regimes: list[str] = []
         self.events: list[Event] = []
         self._last: tuple[Level, str] | None = None
@@ -74,13 +73,16 @@ class Trace:
     def __len__(self) -> int:
         return len(self.regimes)
 
+    @property
+    def cols(self) -> dict[str, array[float]]:
+        """The columns: ``cols[name]`` holds the values of TRACE_FIELDS ``name``, tick by tick
+        (a new copy at each call)."""
+        rows, k = self._rows, len(TRACE_FIELDS)
+        return {name: rows[i::k] for i, name in enumerate(TRACE_FIELDS)}
+
     def add(self, a: Assessment, now: float) -> None:
         """Record ``a``, computed when the bag clock read ``now`` s."""
-        cols = self.cols
-        cols["now"].append(now)
-        cols["level"].append(float(int(a.level)))
-        for col, x in zip(self._columns, self._values(a), strict=True):
-            col.append(float(x))
+        self._rows.extend((a.t, now, a.level, *self._values(a)))
         self.regimes.append(a.regime.value)
         if a.identification:
             self.identification.add(a)

@@ -14,6 +14,7 @@ its buffer held.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 
@@ -46,7 +47,8 @@ from pitchstab_ros.monitor import (
     StatusFields,
     warning_status,
 )
-from pitchstab_ros.monitor.outputs import ENVELOPE_JOINT
+from pitchstab_ros.monitor.identify import IDENTIFICATION_LABELS
+from pitchstab_ros.monitor.outputs import ENVELOPE_JOINT, identification_vector
 
 TS = jazzy_typestore()
 _T = TS.types
@@ -300,6 +302,14 @@ def test_assessment_outputs_bytes(case):
         want = rosbags_bytes(rb_envelope(a), "trajectory_msgs/msg/JointTrajectory")
         assert ours == want
         check_rclpy(ours, rc_envelope(a), JointTrajectory)
+        if rng.random() < 0.5:  # identification on (else NaN, flags 0: encoded once)
+            ident = tuple(rand_float(rng) for _ in IDENTIFICATION_LABELS)
+            a = dataclasses.replace(a, identification=ident)
+        label, data = ",".join(IDENTIFICATION_LABELS), identification_vector(a)
+        ours = enc.identification(a)
+        want = rosbags_bytes(rb_multiarray(label, data), "std_msgs/msg/Float64MultiArray")
+        assert ours == want == encode_multiarray(label, data)
+        check_rclpy(ours, rc_multiarray(label, data), Float64MultiArray)
 
 
 @pytest.mark.parametrize("n", [0, 1, 2, 5, 13, 64])
