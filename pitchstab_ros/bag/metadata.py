@@ -8,6 +8,7 @@ list (version 9). The MCAP file carries the same mapping, without the top-level 
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -122,9 +123,23 @@ def dump_yaml(data: Any) -> str:
     )
 
 
-def metadata_yaml_text(info: BagInfo) -> str:
-    """The full ``metadata.yaml`` text."""
+def metadata_yaml_text(info: BagInfo, serialized: str | None = None) -> str:
+    """The full ``metadata.yaml`` text; given ``serialized`` (:func:`serialized_metadata_text`
+    of the same ``info``), it is that text nested under the top key, the same text as dumped."""
+    if serialized is not None and _nests_by_indent(serialized):
+        return f"{TOP_KEY}:\n" + "".join("  " + line for line in serialized.splitlines(True))
     return dump_yaml({TOP_KEY: info.to_dict()})
+
+
+# lines of printable ASCII, none blank (unambiguous: the first non-space character anchors it)
+_PLAIN_LINES = re.compile(r"(?: *[!-~][ -~]*\n)+")
+
+
+def _nests_by_indent(text: str) -> bool:
+    """Whether YAML block text nests under a key as its lines indented by 2 spaces (the
+    dumper's indent): a block mapping (not flow), line breaks only ``\n`` (printable ASCII),
+    no blank line (a multi-line quoted scalar's empty line is not indented)."""
+    return not text.startswith(("{", "[")) and _PLAIN_LINES.fullmatch(text) is not None
 
 
 def serialized_metadata_text(info: BagInfo) -> str:

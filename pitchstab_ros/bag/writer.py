@@ -343,16 +343,15 @@ class BagWriter:
         self._mcap.closed_reason = f"{self.path}: the bag writer is closed"
         info = self.info()
         try:
-            self._mcap.add_metadata(
-                "rosbag2", {"serialized_metadata": serialized_metadata_text(info)}
-            )
+            serialized = serialized_metadata_text(info)
+            self._mcap.add_metadata("rosbag2", {"serialized_metadata": serialized})
             self._mcap.finish()
             self._stream.flush()
             os.fsync(self._stream.fileno())
             self._stream.close()
             meta = self.partial_path / "metadata.yaml"
             tmp = meta.with_suffix(".yaml.tmp")
-            tmp.write_text(metadata_yaml_text(info), encoding="utf-8")
+            tmp.write_text(metadata_yaml_text(info, serialized), encoding="utf-8")
             tmp.replace(meta)
             self._install()
         except OSError as exc:

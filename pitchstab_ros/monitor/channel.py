@@ -105,6 +105,8 @@ class Channel:
     """The accepted samples of one input: a bounded buffer, stamps also in a list for bisect."""
 
     __slots__ = (
+        "_t",
+        "_x",
         "accepted",
         "awaiting_epoch",
         "bounds",
@@ -117,6 +119,7 @@ class Channel:
         "name",
         "rejected",
         "ts",
+        "used",
         "xtb",
     )
 
@@ -127,8 +130,10 @@ class Channel:
         self.accepted = 0
         self.rejected: dict[str, int] = {}
         self.gaps = 0
+        self.used = True  # used by the monitor's configuration (set by the monitor)
         # values and stamps in the two rows of one array: a window of both is one slice
         self.xtb = np.empty((2, 2 * CHANNEL_CAPACITY))
+        self._x, self._t = self.xtb[0], self.xtb[1]  # the rows as views, made once
         self.clear()
 
     def clear(self) -> None:
@@ -146,9 +151,8 @@ class Channel:
             self.xtb[:, :c] = self.xtb[:, c:]
             del self.ts[:c]
             n = c
-        xtb = self.xtb
-        xtb[0, n] = x
-        xtb[1, n] = t
+        self._x[n] = x
+        self._t[n] = t
         self.ts.append(t)
         self.n = n + 1
         if self.last_t == -_INF:

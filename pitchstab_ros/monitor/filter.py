@@ -127,14 +127,13 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
     # rows: x, s = (t - tk)/W, s², s³, s⁴, x s, x s² (every product as before, bit for bit)
     M = np.empty((7, pos))
     _concatenate(segs, axis=1, out=M[:2])
-    x, s, s2, s3, s4, xs, xs2 = M[0], M[1], M[2], M[3], M[4], M[5], M[6]  # (no iteration)
+    x, s, s2 = M[0], M[1], M[2]  # (no iteration)
     np.subtract(s, tk, s)
     np.multiply(s, invW, s)
     np.multiply(s, s, out=s2)
-    np.multiply(s, s2, out=s3)
-    np.multiply(s2, s2, out=s4)
-    np.multiply(s, x, out=xs)
-    np.multiply(s2, x, out=xs2)
+    s_s2 = M[1:3]  # two rows at once, broadcast: (s³, s⁴) = (s, s²) s², (x s, x s²) = (s, s²) x
+    np.multiply(s_s2, s2, out=M[3:5])
+    np.multiply(s_s2, x, out=M[5:7])
     sums = np.add.reduceat(M, starts, axis=1).T.tolist()
     key, inv = None, None
     for (name, n, span), row in zip(seg_ch, sums, strict=True):

@@ -72,6 +72,7 @@ class ForecastGrid:
         "i_lead",
         "lead",
         "powers",
+        "scalars",
         "tau",
         "unit",
     )
@@ -94,6 +95,9 @@ class ForecastGrid:
         self.b_e, self.b_f, self.b_q = np.empty(points), np.empty(points), np.empty(points)
         self.b_t = np.zeros(points)
         self.b_f_hi, self.b_f_lo, self.b_t_hi = self.b_f[1:], self.b_f[:-1], self.b_t[1:]
+        # 0-d arrays for the scalar operands of those ufunc calls, filled per call: a ufunc
+        # takes one for half the cost of converting a Python float (the same double).
+        self.scalars = tuple(np.zeros(()) for _ in range(8))
 
 
 def coasting_critical(
@@ -159,22 +163,27 @@ def envelope_coasting(
     dY_total = beta * st.V * sin_g * grid.horizon_s  # Eq 9, dY/dt = βV sin γ0
     if not (abs(dY_total) > 1e-12):
         return np.zeros(grid.tau.shape)
+    z_dY, z_kappa, z_scale, z_x_now, z_a, z_s, z_k1, z_x0 = grid.scalars
     # Y grid over the horizon (|ΔY| <= β|ẏ|H: V only falls when coasting), e = e^{−ΔY}.
     # (ufuncs called with their out array: a third cheaper than the in-place operators)
-    e = _mul(grid.unit, -dY_total, grid.b_e)
+    z_dY[()] = -dY_total
+    e = _mul(grid.unit, z_dY, grid.b_e)
     np.exp(e, e)
     # Gravity-free coasting (§3): d ln V/dY = −μ C_D/(βL sin γ0), μ = μ_now e^{−ΔY}, so
     # ln V = ln V_now + κ(e − 1), κ = C_D μ_now/(βL sin γ0); dt/dY = 1/(βV sin γ0) > 0.
     kappa = vk.CD * st.rho * vk.mu_per_rho / (beta * vk.L * sin_g)
-    dtdY = _mul(e, -kappa, grid.b_f)
+    z_kappa[()] = -kappa
+    dtdY = _mul(e, z_kappa, grid.b_f)
     np.exp(dtdY, dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
     t_of = grid.b_t
     np.add(grid.b_f_hi, grid.b_f_lo, grid.b_t_hi)  # t_of[0] = 0 (set once)
     np.add.accumulate(t_of, out=t_of)  # the cumulative trapezoid (np.cumsum costs 3x more)
-    _mul(t_of, (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1)), t_of)
+    z_scale[()] = (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1))
+    _mul(t_of, z_scale, t_of)
     x = _interp(grid.tau, t_of, e)  # a new array: the result is computed in it
     x_now = st.rho / rho0
-    _mul(x, x_now, x)  # e^{−Y} along the path in time
+    z_x_now[()] = x_now
+    _mul(x, z_x_now, x)  # e^{−Y} along the path in time
     # x is monotonic along the path when t(Y) is finite (non-decreasing): its end points
     # bound it (with a margin for the interpolation's round-off)
     monotonic = math.isfinite(t_of.item(-1))
@@ -185,8 +194,9 @@ def envelope_coasting(
     s = k1 + k2
     x_min = _Z_MIN * _Z_MIN / (4.0 * s) if s > 0.0 else _INF  # z >= _Z_MIN
     a = k3 - k1 * k1
-    Q = _mul(x, a, grid.b_q)
-    np.add(Q, s, Q)
+    z_a[()], z_s[()] = a, s
+    Q = _mul(x, z_a, grid.b_q)
+    np.add(Q, z_s, Q)
     _mul(Q, x, Q)  # §3 normal form, §7: Q = ((k3 − k1²) x + (k1 + k2)) x
     if not (monotonic and _wkb_valid_on_path(x, a, s, x_min)) and not (
         float(Q.min()) > 0.0 and float(x.min()) >= x_min
@@ -194,9 +204,11 @@ def envelope_coasting(
         return _held_where_invalid(x, Q, k1, x_min)
     lnE = np.log(Q, Q)
     _mul(lnE, _QUARTER, lnE)
-    _mul(x, k1, x)
+    z_k1[()] = k1
+    _mul(x, z_k1, x)
     np.subtract(x, lnE, x)  # §7: ln E = k1 x − ¼ ln Q
-    np.subtract(x, x.item(0), x)
+    z_x0[()] = x.item(0)
+    np.subtract(x, z_x0, x)
     return x
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from bisect import bisect_right
+from operator import attrgetter
 
 import numpy as np
 
@@ -64,6 +65,7 @@ __all__ = [
 
 _INF = math.inf
 _NAN = math.nan
+_LAST_T = attrgetter("last_t")
 _EMPTY = np.empty(0)
 _EMPTY.flags.writeable = False
 
@@ -131,6 +133,8 @@ class Monitor:
         self.required_inputs = config.required_inputs
         self.used_inputs = config.used_inputs
         self._used = frozenset(self.used_inputs)
+        for name, ch in self._channels.items():
+            ch.used = name in self._used
         self._used_ch = tuple(self._channels[n] for n in self.used_inputs)
         self._req_ch = tuple(self._channels[n] for n in self.required_inputs)
         self._rate = float(config.rate_hz)
@@ -159,12 +163,13 @@ class Monitor:
         self._apply_config(config)
         if self._next_k is not None and self._rate != old_rate:
             self._next_k = _ticks.rescaled_tick(self._next_k, old_rate, self._rate)
+        self._set_next(self._next_k)
         self._score.pending.clear()
 
     def _reset_state(self) -> None:
         for ch in self._channels.values():
             ch.clear()
-        self._next_k: int | None = None
+        self._set_next(None)
         self._epoch_t0: float | None = None  # first stamp or clock seen since start or reset
         self._reset_t = -_INF
         self._floor_t = -_INF  # a requested reset's time: samples stamped before it are stragglers
@@ -257,10 +262,7 @@ class Monitor:
         # The accepted case in one test (NaN and ±inf fail the comparisons); any other goes
         # through value_rejection for its reason.
         if not (
-            (lo < x if lo_excl else lo <= x)
-            and x <= hi
-            and 0.0 <= t <= MAX_STAMP_S
-            and ch.name in self._used
+            (lo < x if lo_excl else lo <= x) and x <= hi and 0.0 <= t <= MAX_STAMP_S and ch.used
         ):
             ch.reject(value_rejection(t, x, ch.bounds) or "not_used")
             return []
@@ -291,9 +293,9 @@ class Monitor:
         if self._next_k is None:
             if not self._start_ticks():
                 return []
-        elif t < self._next_k / self._rate:
+        elif t < self._next_t:
             return []
-        m = min(c.last_t for c in self._used_ch)
+        m = min(map(_LAST_T, self._used_ch))
         if m == -_INF:  # an input has not come yet (ticks were started by the clock)
             return []
         return self._run_ticks(_ticks.last_tick_at(m, self._rate), release=False, now=m)
@@ -314,14 +316,14 @@ class Monitor:
         if self._epoch_t0 is None:
             self._epoch_t0 = now
         rate = self._rate
-        if self._next_k is not None and now < self._next_k / rate:
+        if now < self._next_t:  # (False while no tick is started: NaN)
             return []  # the next tick is not due: the common case of a 50 Hz poll
         if self._next_k is None:
             present = [c.first_t for c in self._used_ch if c.n > 0]
             k = _ticks.first_tick(max(present), rate) if present else math.floor(now * rate)
             if self._floor_t > -_INF:  # after a reset: no tick before its time (the old flight's)
                 k = max(k, _ticks.first_tick(self._floor_t, rate))
-            self._next_k = max(k, math.floor(now * rate) - MAX_PENDING_TICKS + 1)
+            self._set_next(max(k, math.floor(now * rate) - MAX_PENDING_TICKS + 1))
         return self._run_ticks(_ticks.last_tick_at(now, rate), release=True, now=now)
 
     def _start_ticks(self) -> bool:
@@ -330,7 +332,7 @@ class Monitor:
             if c.n == 0:
                 return False
             firsts.append(c.first_t)
-        self._next_k = _ticks.first_tick(max(firsts), self._rate)
+        self._set_next(_ticks.first_tick(max(firsts), self._rate))
         return True
 
     def _run_ticks(self, k_end: int, release: bool, now: float) -> list[Assessment]:
@@ -353,8 +355,13 @@ class Monitor:
                     break  # an input is late, not silent: wait for it
             out.append(self._tick(tk))
             k += 1
-        self._next_k = k
+        self._set_next(k)
         return out
+
+    def _set_next(self, k: int | None) -> None:
+        """The next tick ``k`` (None: not started) and its time ``k / rate`` (s; NaN)."""
+        self._next_k = k
+        self._next_t = _NAN if k is None else k / self._rate
 
     # ------------------------------------------------------------------ status
     def input_status(self, now: float) -> dict[str, InputStatus]:

@@ -381,8 +381,7 @@ class _Replay:
                             on_clock(now_ns, now)
                     elif self.outputs is not None:
                         self.outputs.start(t_ns, ns_to_seconds(t_ns), self.monitor.required_inputs)
-                    now_ns, now = t_ns, ns_to_seconds(t_ns)
-                    self.now = now
+                    now_ns, now = t_ns, t_ns * 1e-9  # ns_to_seconds(t_ns), inline
                 n_read += 1
                 fast, targets, copy, decoder = route[topic]
                 if copy is not None:
@@ -416,6 +415,7 @@ class _Replay:
                 on_clock(now_ns, now)
         finally:
             self.n_read = n_read
+            self.now = now
 
     def _offset(self, offset: float) -> None:
         self.offsets.append(offset)

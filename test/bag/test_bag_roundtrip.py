@@ -526,3 +526,37 @@ def test_serialized_writer_after_abort_and_counts_across_chunks(tmp_path: Path) 
     with pytest.raises(BagError, match="the bag writer is closed"):
         x(2000, b"\x00\x01\x00\x00")
     assert not (tmp_path / "a").exists() and not (tmp_path / "a.partial").exists()
+
+
+@pytest.mark.parametrize(
+    "custom",
+    [
+        None,
+        {"source": "/data/flights/run 7.mcap", "params": "a.yaml,b.yaml"},
+        {"odd": "'quoted' \"twice\": x # not a comment", "lead": "  spaces", "empty": ""},
+        {"two lines": "first\nsecond", "blank line": "a\n\nb", "unicode": "alpha \u03b1"},
+        {"tab": "a\tb", "cr": "a\rb", "nel": "a\x85b"},
+    ],
+)
+def test_metadata_yaml_nested_from_the_serialized_text_is_the_dumped_text(
+    tmp_path: Path, custom: dict[str, str] | None
+) -> None:
+    """metadata.yaml made by indenting the MCAP's serialized_metadata text under the top key is
+    the text yaml dumps for it (or, where indenting would not give it, is dumped)."""
+    from pitchstab_ros.bag.metadata import (
+        TOP_KEY,
+        dump_yaml,
+        metadata_yaml_text,
+        serialized_metadata_text,
+    )
+
+    with BagWriter(tmp_path / "b", custom_data=custom) as w:
+        w.add_topic("/a", "std_msgs/msg/Float64")
+        w.add_topic("/s", "std_msgs/msg/String", QOS_LATCHED)
+        w.write("/a", 5, make_message("std_msgs/msg/Float64", data=1.0))
+        info = w.info()
+    serialized = serialized_metadata_text(info)
+    want = dump_yaml({TOP_KEY: info.to_dict()})
+    assert metadata_yaml_text(info, serialized) == want == metadata_yaml_text(info)
+    assert (tmp_path / "b" / "metadata.yaml").read_text(encoding="utf-8") == want
+    assert yaml.safe_load(want)[TOP_KEY]["custom_data"] == custom
