@@ -32,7 +32,9 @@ def _texts(f: StatusFields, hardware_id: str) -> list[tuple[str, str]]:
 
 
 _RECORDS: dict[str, bytes] = {}  # text -> its CDR string, padded to 4: keys, levels, names
-_RECORDS_MAX = 4096  # cleared when full (the changing numbers come and go)
+# Bounded: once full, new texts are not kept (the keys, levels and names came first; clearing
+# it would make them miss again while the changing numbers, which never hit, refill it).
+_RECORDS_MAX = 4096
 
 
 def _record(text: str) -> bytes | None:
@@ -50,10 +52,9 @@ def _record(text: str) -> bytes | None:
             return None
         if b"\0" in b:
             return None
-        rec = b"".join((_pack_u32(len(b) + 1), b, _TAIL[len(b) & 3]))
-        if len(_RECORDS) >= _RECORDS_MAX:
-            _RECORDS.clear()
-        _RECORDS[text] = rec
+        rec = _pack_u32(len(b) + 1) + b + _TAIL[len(b) & 3]
+        if len(_RECORDS) < _RECORDS_MAX:
+            _RECORDS[text] = rec
     return rec
 
 
