@@ -26,15 +26,21 @@ floor that reading the bag and the monitor set.
 ``--before REV`` adds the replay of the package as it was at git revision REV (``git archive``
 into a temporary directory, run in a child process on the same bag, timed the same way, at the
 first forecast rate): the "x before" column is its time / this one's.
+``--callgrind`` counts instructions instead of timing (valgrind callgrind, every thread, a
+figure load does not move), on bags of 2 x 10^4 messages at the first forecast rate: per
+message of rosbags' read, of the replay with and without its output bag (and of REV's with
+``--before``).
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import functools
 import math
 import os
 import pstats
+import re
 import shutil
 import struct
 import subprocess
@@ -188,7 +194,63 @@ def profile(work: Path, rate: float, params: Path) -> None:
     pstats.Stats(prof).sort_stats("tottime").print_stats(25)
 
 
+def callgrind_child(what: str, bag: str, out: str, params: str) -> None:
+    """In the valgrind child: one run (after a warm-up run) inside functools.reduce, the C
+    function that callgrind's --toggle-collect follows."""
+    if what == "rosbags":
+        run = functools.partial(rosbags_read, Path(bag))
+    else:
+        run = functools.partial(replay, Path(bag), Path(out), Path(params), what == "replay")
+    run()
+    functools.reduce(lambda _a, _b: run(), (1,), None)
+
+
+def instructions(what: str, bag: Path, out: Path, params: Path, tree: Path | None) -> int:
+    """Instructions of one run of ``what`` ("rosbags", "replay", "no_output") under callgrind."""
+    env = dict(os.environ, PYTHONHASHSEED="0", _ROS_WHEELS_BOOTSTRAP_COMPLETE="1")
+    if tree is not None:
+        env["BENCH_REPLAY_TREE"] = str(tree)
+    with tempfile.TemporaryDirectory() as tmp:
+        res = subprocess.run(
+            ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out",
+             "--collect-atstart=no", "--toggle-collect=functools_reduce", sys.executable,
+             str(Path(__file__).resolve()), "--role-callgrind", what, str(bag), str(out),
+             str(params)],
+            capture_output=True, text=True, env=env, check=False, timeout=3600,
+        )  # fmt: skip
+    m = re.search(r"Collected : (\d+)", res.stderr)
+    if m is None or res.returncode:
+        raise SystemExit(f"valgrind run failed:\n{res.stdout}\n{res.stderr[-2000:]}")
+    return int(m.group(1))
+
+
+def callgrind_table(work: Path, rates: list[float], params: Path, tree: Path | None, rev: str):
+    print(
+        f"instructions per message (callgrind, every thread): {len(INPUTS)} Float64 inputs + "
+        f"/truth/alpha, each at RATE Hz, 20000 messages, forecast at the first rate"
+    )
+    cols = ["rosbags", "replay", "no_output"]
+    head = f"{'RATE':>6} | {'rosbags':>9} | {'replay':>9} ratio | {'no output':>9} ratio"
+    if tree is not None:
+        head += f" | {rev + ' replay':>14} ratio  x before"
+    print(head)
+    for rate in rates:
+        bag = work / f"cg_{rate:g}hz"
+        n = write_bag(bag, 20_000, rate)
+        c = {k: instructions(k, bag, work / "out", params, None) / n for k in cols}
+        base = c["rosbags"]
+        line = f"{rate:>4g}Hz | {base:9.0f} | {c['replay']:9.0f} {base / c['replay']:5.2f}"
+        line += f" | {c['no_output']:9.0f} {base / c['no_output']:5.2f}"
+        if tree is not None:
+            old = instructions("replay", bag, work / "out", params, tree) / n
+            line += f" | {old:14.0f} {base / old:5.2f} {old / c['replay']:8.2f}"
+        print(line, flush=True)
+
+
 def main() -> int:
+    if len(sys.argv) > 1 and sys.argv[1] == "--role-callgrind":  # the valgrind child
+        callgrind_child(*sys.argv[2:6])
+        return 0
     if len(sys.argv) > 1 and sys.argv[1] == "--role-replay":  # the --before child
         bag, out, params, repeat = sys.argv[2:6]
         import pitchstab_ros  # the tree's package, not this one
@@ -209,6 +271,9 @@ def main() -> int:
     ap.add_argument("--before", metavar="REV", help="also the replay at git revision REV")
     ap.add_argument(
         "--cpu", action="store_true", help="time by this process's CPU time (a shared machine)"
+    )
+    ap.add_argument(
+        "--callgrind", action="store_true", help="instructions per message (valgrind) instead"
     )
     ap.add_argument(
         "--breakdown",
@@ -232,6 +297,9 @@ def main() -> int:
         tree = before_tree(args.before, work) if args.before else None
         if args.before and tree is None:
             print(f"(no --before: git revision {args.before} not available)")
+        if args.callgrind:
+            callgrind_table(work, _list(args.rates), params[forecasts[0]], tree, args.before)
+            return 0
         for rate in _list(args.rates):
             for size in sizes:
                 bag = work / f"flight_{rate:g}hz_{size}"
