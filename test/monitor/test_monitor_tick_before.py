@@ -8,13 +8,13 @@ from __future__ import annotations
 import math
 import os
 import pickle
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from revisions import have_revision, package_at
 from test_monitor_tick_fast import FLIGHTS
 
 from pitchstab_ros.monitor import Monitor
@@ -38,17 +38,6 @@ pickle.dump(out, open(sys.argv[2], "wb"))
 """
 
 
-def _have_revision() -> bool:
-    if shutil.which("git") is None:
-        return False
-    r = subprocess.run(
-        ["git", "-C", str(REPO), "cat-file", "-e", f"{REV}^{{commit}}"],
-        capture_output=True,
-        check=False,
-    )
-    return r.returncode == 0
-
-
 def _same(x: object, y: object) -> bool:
     if isinstance(y, np.ndarray):
         return isinstance(x, np.ndarray) and np.array_equal(x, y, equal_nan=True)
@@ -57,14 +46,9 @@ def _same(x: object, y: object) -> bool:
     return x == y
 
 
-@pytest.mark.skipif(not _have_revision(), reason=f"git history with {REV} not available")
+@pytest.mark.skipif(not have_revision(REV), reason=f"git history with {REV} not available")
 def test_every_assessment_is_the_one_before_bit_for_bit(tmp_path: Path) -> None:
-    old = tmp_path / "old"
-    old.mkdir()
-    tar = subprocess.run(
-        ["git", "-C", str(REPO), "archive", REV, "pitchstab_ros"], capture_output=True, check=True
-    ).stdout
-    subprocess.run(["tar", "-x", "-C", str(old)], input=tar, check=True)
+    old = package_at(REV, tmp_path / "old")
     flights = [
         (cfg.values, [(s.t, s.signal.value, s.value) for s in ss]) for _n, cfg, ss in FLIGHTS
     ]

@@ -15,13 +15,13 @@ import hashlib
 import importlib.util
 import os
 import pickle
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from revisions import have_revision, package_at
 
 from pitchstab_ros.replay import ReplayOptions, replay_bag
 
@@ -48,17 +48,6 @@ BENCH_CASES = (
     ("bench_20hz_forecast50", 20.0, 50.0, False),
     ("bench_100hz_alpha_ident_band", 100.0, 10.0, True),
 )
-
-
-def _have_revision() -> bool:
-    if shutil.which("git") is None:
-        return False
-    r = subprocess.run(
-        ["git", "-C", str(REPO), "cat-file", "-e", f"{REV}^{{commit}}"],
-        capture_output=True,
-        check=False,
-    )
-    return r.returncode == 0
 
 
 def _bench_module():
@@ -105,14 +94,9 @@ def _digests(out: Path) -> dict[str, str]:
     return {p.name: hashlib.sha1(p.read_bytes()).hexdigest() for p in sorted(out.iterdir())}
 
 
-@pytest.mark.skipif(not _have_revision(), reason=f"git history with {REV} not available")
+@pytest.mark.skipif(not have_revision(REV), reason=f"git history with {REV} not available")
 def test_output_bags_are_the_ones_before_byte_for_byte(tmp_path: Path) -> None:
-    old = tmp_path / "old_tree"
-    old.mkdir()
-    tar = subprocess.run(
-        ["git", "-C", str(REPO), "archive", REV, "pitchstab_ros"], capture_output=True, check=True
-    ).stdout
-    subprocess.run(["tar", "-x", "-C", str(old)], input=tar, check=True)
+    old = package_at(REV, tmp_path / "old_tree")
     jobs = _jobs(tmp_path)
     # the same output directory name in two places: the names inside the bag are the same
     outs = {
