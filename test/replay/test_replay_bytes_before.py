@@ -1,6 +1,11 @@
 """The replay's output bag is byte for byte the one it wrote before the speed-ups of issue 10's
-replay path (pitchstab_ros at git revision b11f50f, extracted with git archive and run in a
+replay path (pitchstab_ros at git revision ecfd0bf, extracted with git archive and run in a
 child process on the same input bags, with the same parameter files and output name).
+
+ecfd0bf is round 6's tree just before the replay path's speed-ups were merged: b11f50f's replay
+path with round 6's identification estimator, whose outputs differ from b11f50f's in the last
+bits (1.3e-8 relative; test/monitor/test_identify_fast.py): so the identification flight below
+compares the replay path alone.
 
 The bags: bench/bench_replay.py's flights (four Float64 inputs and /truth/alpha at 20, 100 and
 200 Hz; at 10 and 50 Hz forecasts; one with /truth/alpha fed as the alpha input, the
@@ -25,7 +30,7 @@ from revisions import have_revision, package_at
 
 from pitchstab_ros.replay import ReplayOptions, replay_bag
 
-REV = "b11f50f"
+REV = "ecfd0bf"
 REPO = Path(__file__).resolve().parents[2]
 VEHICLES = REPO / "config" / "vehicles"
 SHIPPED = sorted(p.parent for p in (REPO / "bags").glob("*/metadata.yaml"))
