@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -35,6 +36,8 @@ __all__ = ["EXECUTOR_NAME", "MANAGED_OPTION", "StartupError", "run", "spin_until
 EXECUTOR_NAME = "EventsExecutor"
 MANAGED_OPTION = "--managed"
 _EXIT_CONFIG = 2
+#: How long an exception out of spin waits for a signal's shutdown of the context (s).
+SIGNAL_SHUTDOWN_WAIT_S = 10.0
 
 
 class StartupError(RuntimeError):
@@ -124,13 +127,26 @@ def run(args: Sequence[str] | None, make_node: Callable[[bool, Exception | None]
         pass
     except Exception:
         # A signal shuts the context down while the executor or a callback is mid-call: rclpy
-        # then raises from inside spin (seen: RuntimeError from the EventsExecutor's binding
-        # under an input overload). That is the shutdown that was asked for, not a failure.
-        if rclpy.ok():
+        # then raises from inside spin (seen: RuntimeError "Unable to convert call argument" from
+        # the EventsExecutor's binding, under an input overload and at a SIGINT under load).
+        # That is the shutdown that was asked for, not a failure. rclpy shuts the context down
+        # from its signal handler's own thread, so the exception may come first: wait for it.
+        if not _context_goes_down(SIGNAL_SHUTDOWN_WAIT_S):
             raise
     finally:
         _shut_down(executor, node)
     return status
+
+
+def _context_goes_down(timeout_s: float) -> bool:
+    """True once rclpy's default context is shut down, within ``timeout_s`` seconds (a bound
+    that only a real failure, with no signal behind it, waits out)."""
+    deadline = time.monotonic() + timeout_s
+    while rclpy.ok():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def _shut_down(executor: Any, node: Any) -> None:
