@@ -252,28 +252,21 @@ def harmless_request(srv_type: Any) -> Any:
     transition by a label no state machine has (refused, success false, nothing logged), the
     parameter services with no parameters. Other service types (``~/reset``) have none: their
     tests order their endpoints instead (see test_node_reset)."""
+    from lifecycle_msgs import srv as lifecycle
     from lifecycle_msgs.msg import Transition
-    from lifecycle_msgs.srv import ChangeState, GetAvailableStates, GetState
-    from rcl_interfaces.srv import (
-        DescribeParameters,
-        GetParameters,
-        GetParameterTypes,
-        ListParameters,
-        SetParameters,
-        SetParametersAtomically,
-    )
+    from rcl_interfaces import srv as parameters
 
-    if srv_type is ChangeState:
-        return ChangeState.Request(transition=Transition(label="pitchstab_test_no_such_transition"))
+    if srv_type is lifecycle.ChangeState:
+        return srv_type.Request(transition=Transition(label="pitchstab_test_no_such_transition"))
     harmless = (
-        GetState,
-        GetAvailableStates,
-        DescribeParameters,
-        GetParameters,
-        GetParameterTypes,
-        ListParameters,
-        SetParameters,
-        SetParametersAtomically,
+        lifecycle.GetState,
+        lifecycle.GetAvailableStates,
+        parameters.DescribeParameters,
+        parameters.GetParameters,
+        parameters.GetParameterTypes,
+        parameters.ListParameters,
+        parameters.SetParameters,
+        parameters.SetParametersAtomically,
     )
     assert srv_type in harmless, f"no request of no effect known for {srv_type.__name__}"
     return srv_type.Request()
