@@ -3,7 +3,7 @@
 from glob import glob
 from pathlib import Path
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = "pitchstab_ros"
 
@@ -25,6 +25,18 @@ setup(
         ("share/" + package_name + "/" + str(d), sorted(str(f) for f in d.iterdir() if f.is_file()))
         for d in sorted(Path("bags").glob("*/"))
         if d.is_dir()
+    ],
+    # The forecast tick's compiled kernels (pitchstab_ros/physics/_native.c). optional: without a
+    # C compiler or the Python headers the install goes on and the numpy path runs
+    # (pitchstab_ros.physics.native says which). -ffp-contract=off: no fused multiply-add, so
+    # that the C arithmetic is numpy's, bit for bit.
+    ext_modules=[
+        Extension(
+            "pitchstab_ros.physics._native",
+            ["pitchstab_ros/physics/_native.c"],
+            optional=True,
+            extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"],
+        )
     ],
     python_requires=">=3.12",
     install_requires=[

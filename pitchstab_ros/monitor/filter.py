@@ -22,9 +22,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from pitchstab_ros.physics import native
+
 from .channel import Channel
 
-__all__ = ["Fit", "solve_fit", "window_fits"]
+__all__ = ["Fit", "moment_sums_numpy", "solve_fit", "window_fits"]
+
+# The compiled moment sums (pitchstab_ros.physics.native), or None: numpy's
+_kernel = native.KERNEL
 
 # np.concatenate without its __array_function__ dispatch (plain float64 arrays here)
 _concatenate = getattr(np.concatenate, "_implementation", np.concatenate)
@@ -100,33 +105,58 @@ def _apply(
 
 def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> dict[str, Fit]:
     """The local polynomial of every channel at ``tk`` (s) over the window ``W`` (s), degree
-    ``deg``: one numpy pass for all; inputs sampled at the same stamps share the solution of
-    their (identical) normal matrix."""
+    ``deg``: the moment sums of every window (compiled, or :func:`moment_sums_numpy`); inputs
+    sampled at the same stamps share the solution of their (identical) normal matrix."""
     invW = 1.0 / W
     nmin = deg + 2
     fits: dict[str, Fit] = {}
-    segs, seg_ch, starts = [], [], []
-    pos = 0
+    segs: list[tuple[Channel, int, int]] = []
     for ch in channels:
         ts = ch.ts
         hi = bisect_right(ts, tk)
         lo = bisect_left(ts, tk - W, 0, hi)
         if hi - lo < nmin:
             lo = max(bisect_left(ts, tk - 5.0 * W, 0, hi), hi - nmin, 0)
-        n = hi - lo
-        if n == 0:
+        if hi == lo:
             # Nothing within 5 W (a sparse input): hold its last value.
             fits[ch.name] = (float(ch.xb[hi - 1]), 0.0, 0.0, 1, 0.0)
             continue
-        segs.append(ch.xtb[:, lo:hi])  # (values, stamps)
-        seg_ch.append((ch.name, n, ts[hi - 1] - ts[lo]))
-        starts.append(pos)
-        pos += n
-    if not seg_ch:
+        segs.append((ch, lo, hi))
+    if not segs:
         return fits
+    kernel = _kernel
+    if kernel is not None:
+        sums = [kernel.moment_sums(ch.xtb, lo, hi, tk, invW) for ch, lo, hi in segs]
+    else:
+        sums = moment_sums_numpy(segs, tk, invW)
+    key, inv = None, None
+    for (ch, lo, hi), row in zip(segs, sums, strict=True):
+        n = hi - lo
+        span = ch.ts[hi - 1] - ch.ts[lo]
+        d = deg if deg < n else n - 1
+        if d == 2:
+            B0, S1, S2, S3, S4, B1, B2 = row
+            if key != (n, S1, S2, S3, S4):  # the last channel's stamps: its cofactors
+                key, inv = (n, S1, S2, S3, S4), _cofactors(float(n), S1, S2, S3, S4)
+            if inv is not None:
+                fits[ch.name] = (*_apply(inv, B0, B1, B2, invW), n, span)
+                continue
+        fits[ch.name] = (*_solve(*row, float(n), d, invW), n, span)
+    return fits
+
+
+def moment_sums_numpy(
+    segs: Sequence[tuple[Channel, int, int]], tk: float, invW: float
+) -> list[list[float]]:
+    """(Σx, Σs, Σs², Σs³, Σs⁴, Σxs, Σxs²) of each segment (channel, lo, hi) of samples [lo, hi),
+    s = (t − tk) invW, in one numpy pass: the specification of the compiled ``moment_sums``."""
+    starts, pos = [], 0
+    for _ch, lo, hi in segs:
+        starts.append(pos)
+        pos += hi - lo
     # rows: x, s = (t - tk)/W, s², s³, s⁴, x s, x s² (every product as before, bit for bit)
     M = np.empty((7, pos))
-    _concatenate(segs, axis=1, out=M[:2])
+    _concatenate([ch.xtb[:, lo:hi] for ch, lo, hi in segs], axis=1, out=M[:2])  # (values, stamps)
     x, s, s2 = M[0], M[1], M[2]  # (no iteration)
     np.subtract(s, tk, s)
     np.multiply(s, invW, s)
@@ -134,16 +164,4 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
     s_s2 = M[1:3]  # two rows at once, broadcast: (s³, s⁴) = (s, s²) s², (x s, x s²) = (s, s²) x
     np.multiply(s_s2, s2, out=M[3:5])
     np.multiply(s_s2, x, out=M[5:7])
-    sums = np.add.reduceat(M, starts, axis=1).T.tolist()
-    key, inv = None, None
-    for (name, n, span), row in zip(seg_ch, sums, strict=True):
-        d = deg if deg < n else n - 1
-        if d == 2:
-            B0, S1, S2, S3, S4, B1, B2 = row
-            if key != (n, S1, S2, S3, S4):  # the last channel's stamps: its cofactors
-                key, inv = (n, S1, S2, S3, S4), _cofactors(float(n), S1, S2, S3, S4)
-            if inv is not None:
-                fits[name] = (*_apply(inv, B0, B1, B2, invW), n, span)
-                continue
-        fits[name] = (*_solve(*row, float(n), d, invW), n, span)
-    return fits
+    return np.add.reduceat(M, starts, axis=1).T.tolist()

@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from pitchstab_ros.physics import kernels as K  # noqa: N812
+from pitchstab_ros.physics import native
 
 from .band import Band, earliest_time_to_band
 from .estimate import State
@@ -32,6 +33,7 @@ __all__ = [
     "ForecastGrid",
     "coasting_band",
     "coasting_critical",
+    "coasting_path_numpy",
     "envelope_coasting",
     "envelope_constant_acceleration",
     "envelope_general",
@@ -51,6 +53,7 @@ except ImportError:  # pragma: no cover - numpy < 2
     _interp = np.interp
 _mul = np.multiply
 _QUARTER = np.array(0.25)  # a 0-d array: no conversion of the constant at each call
+_kernel = native.KERNEL  # the compiled coasting path (pitchstab_ros.physics.native), or None
 
 
 class ForecastGrid:
@@ -153,47 +156,79 @@ def envelope_coasting(
 ) -> np.ndarray:
     """ln of the relative envelope along the coasting path (Eq 10 WKB), k = (k1, k2, k3).
 
-    The intermediate arrays are the grid's buffers (only the result is a new array); the
-    validity of the WKB form is tested on the path's end points where that decides it (x is
-    monotonic along the path, Q/x linear in x), on every point otherwise: the same result, bit
-    for bit, as physics.kernels.coasting_log_envelope on the interpolated path.
+    The scalars here; the arrays in one compiled call (pitchstab_ros.physics.native) or in
+    :func:`coasting_path_numpy`, its specification. The intermediate arrays are the grid's
+    buffers (only the result is a new array); the validity of the WKB form is tested on the
+    path's end points where that decides it (x is monotonic along the path, Q/x linear in x), on
+    every point otherwise: the same result, bit for bit, as
+    physics.kernels.coasting_log_envelope on the interpolated path.
     """
     k1, k2, k3 = k
     sin_g = math.sin(gamma0)
     dY_total = beta * st.V * sin_g * grid.horizon_s  # Eq 9, dY/dt = βV sin γ0
     if not (abs(dY_total) > 1e-12):
         return np.zeros(grid.tau.shape)
-    z_dY, z_kappa, z_scale, z_x_now, z_a, z_s, z_k1, z_x0 = grid.scalars
-    # Y grid over the horizon (|ΔY| <= β|ẏ|H: V only falls when coasting), e = e^{−ΔY}.
-    # (ufuncs called with their out array: a third cheaper than the in-place operators)
-    z_dY[()] = -dY_total
-    e = _mul(grid.unit, z_dY, grid.b_e)
-    np.exp(e, e)
     # Gravity-free coasting (§3): d ln V/dY = −μ C_D/(βL sin γ0), μ = μ_now e^{−ΔY}, so
     # ln V = ln V_now + κ(e − 1), κ = C_D μ_now/(βL sin γ0); dt/dY = 1/(βV sin γ0) > 0.
     kappa = vk.CD * st.rho * vk.mu_per_rho / (beta * vk.L * sin_g)
-    z_kappa[()] = -kappa
+    # e^κ/(βV sin γ0) × the trapezoid's step
+    scale = (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (grid.tau.size - 1))
+    x_now = st.rho / rho0
+    s = k1 + k2
+    x_min = _Z_MIN * _Z_MIN / (4.0 * s) if s > 0.0 else _INF  # z >= _Z_MIN
+    # (−ΔY, −κ, scale, x_now, descending, the ground's cap on x, a, s, x_min, k1)
+    p = (-dY_total, -kappa, scale, x_now, dY_total < 0.0, max(1.0, x_now), k3 - k1 * k1, s)
+    kernel = _kernel
+    if kernel is None:
+        x, Q, valid = coasting_path_numpy(grid, *p, x_min, k1)
+    else:
+        x, Q = np.empty(grid.tau.shape), grid.b_q
+        valid = not kernel.coasting_path(
+            grid.unit, grid.tau, grid.b_e, grid.b_f, grid.b_t, x, Q, *p, x_min, k1
+        )
+    return x if valid else _held_where_invalid(x, Q, k1, x_min)
+
+
+def coasting_path_numpy(
+    grid: ForecastGrid,
+    m_dY: float,
+    m_kappa: float,
+    scale: float,
+    x_now: float,
+    descent: bool,
+    cap: float,
+    a: float,
+    s: float,
+    x_min: float,
+    k1: float,
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The arrays of :func:`envelope_coasting` (the specification of the compiled
+    ``coasting_path``): (ln E, a work buffer, True) where the WKB form holds on the whole path, else
+    (x = e^{−Y} along the path, Q, False). ``m_dY`` = −ΔY over the horizon, ``m_kappa`` = −κ,
+    ``scale`` the cumulative trapezoid's factor (s), ``x_now`` = ρ/ρ0, ``cap`` the bound of x on
+    a ``descent`` (the ground), ``a`` = k3 − k1², ``s`` = k1 + k2."""
+    z_dY, z_kappa, z_scale, z_x_now, z_a, z_s, z_k1, z_x0 = grid.scalars
+    # Y grid over the horizon (|ΔY| <= β|ẏ|H: V only falls when coasting), e = e^{−ΔY}.
+    # (ufuncs called with their out array: a third cheaper than the in-place operators)
+    z_dY[()] = m_dY
+    e = _mul(grid.unit, z_dY, grid.b_e)
+    np.exp(e, e)
+    z_kappa[()] = m_kappa
     dtdY = _mul(e, z_kappa, grid.b_f)
     np.exp(dtdY, dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
     t_of = grid.b_t
     np.add(grid.b_f_hi, grid.b_f_lo, grid.b_t_hi)  # t_of[0] = 0 (set once)
     np.add.accumulate(t_of, out=t_of)  # the cumulative trapezoid (np.cumsum costs 3x more)
-    z_scale[()] = (math.exp(kappa) / (beta * sin_g * st.V)) * (0.5 * dY_total / (e.size - 1))
+    z_scale[()] = scale
     _mul(t_of, z_scale, t_of)
     x = _interp(grid.tau, t_of, e)  # a new array: the result is computed in it
-    x_now = st.rho / rho0
     z_x_now[()] = x_now
     _mul(x, z_x_now, x)  # e^{−Y} along the path in time
     # x is monotonic along the path when t(Y) is finite (non-decreasing): its end points
     # bound it (with a margin for the interpolation's round-off)
     monotonic = math.isfinite(t_of.item(-1))
-    if dY_total < 0.0:
-        cap = max(1.0, x_now)
-        if not (monotonic and x.item(-1) < cap * (1.0 - 1e-9)):  # else nothing to hold
-            np.minimum(x, cap, out=x)  # the path ends at y = 0 (ground): held there
-    s = k1 + k2
-    x_min = _Z_MIN * _Z_MIN / (4.0 * s) if s > 0.0 else _INF  # z >= _Z_MIN
-    a = k3 - k1 * k1
+    if descent and not (monotonic and x.item(-1) < cap * (1.0 - 1e-9)):  # else nothing to hold
+        np.minimum(x, cap, out=x)  # the path ends at y = 0 (ground): held there
     z_a[()], z_s[()] = a, s
     Q = _mul(x, z_a, grid.b_q)
     np.add(Q, z_s, Q)
@@ -201,7 +236,7 @@ def envelope_coasting(
     if not (monotonic and _wkb_valid_on_path(x, a, s, x_min)) and not (
         float(Q.min()) > 0.0 and float(x.min()) >= x_min
     ):
-        return _held_where_invalid(x, Q, k1, x_min)
+        return x, Q, False
     lnE = np.log(Q, Q)
     _mul(lnE, _QUARTER, lnE)
     z_k1[()] = k1
@@ -209,7 +244,7 @@ def envelope_coasting(
     np.subtract(x, lnE, x)  # §7: ln E = k1 x − ¼ ln Q
     z_x0[()] = x.item(0)
     np.subtract(x, z_x0, x)
-    return x
+    return x, Q, True
 
 
 def _wkb_valid_on_path(x: np.ndarray, a: float, s: float, x_min: float) -> bool:

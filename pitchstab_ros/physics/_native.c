@@ -1,0 +1,400 @@
+/*
+ * pitchstab_ros.physics._native: compiled kernels of the monitor's forecast tick.
+ *
+ * What it computes (the numpy functions are the specification; this file replicates them,
+ * operation for operation, and the tests compare the results bit for bit):
+ *   moment_sums    the 7 moment sums of one input's window segment, as the numpy path of
+ *                  pitchstab_ros.monitor.filter.window_fits (its _sums_numpy: the products, then
+ *                  np.add.reduceat, i.e. the first element + numpy's pairwise summation of the
+ *                  rest, numpy/_core/src/umath/loops_utils.h.src).
+ *   coasting_path  the array part of pitchstab_ros.monitor.forecast.envelope_coasting (the
+ *                  numpy reference: _coasting_path_numpy): exp, the cumulative trapezoid,
+ *                  np.interp (numpy's arr_interp and binary_search_with_guess,
+ *                  numpy/_core/src/multiarray/compiled_base.c), the hold at the ground, Q,
+ *                  the WKB validity test and ln E = k1 x - log(Q)/4 - (its first value).
+ *
+ * Compile flags (setup.py): -O2 -ffp-contract=off: no fused multiply-add contraction (it would
+ * round a*b+c once instead of twice, unlike numpy's separate ufunc passes) and no -ffast-math
+ * (no reassociation of the sums, NaN and inf handled as IEEE 754 says). exp and log are libm's,
+ * as numpy's float64 exp/log on machines without AVX512F.
+ *
+ * Arrays come through the buffer protocol (1-D or 2-D C-contiguous float64, checked; any other
+ * raises TypeError or ValueError); results go into caller-provided buffers (or a tuple of
+ * floats). No numpy C API.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+#define NATIVE_ABI 1
+#define PW_BLOCKSIZE 128
+#define LIKELY_IN_CACHE_SIZE 8
+
+/* ---------------------------------------------------------------- buffers */
+
+/* A C-contiguous float64 buffer of ndim dimensions (1 or 2); writable when asked. */
+static int
+get_f64(PyObject *obj, Py_buffer *view, int ndim, int writable, const char *what)
+{
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError,
+                     "%s: a C-contiguous%s float64 array expected, got %.100s", what,
+                     writable ? " writable" : "", Py_TYPE(obj)->tp_name);
+        return -1;
+    }
+    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0 ||
+        view->ndim != ndim) {
+        PyErr_Format(PyExc_TypeError, "%s: a %d-D float64 array expected (format %s, ndim %d)",
+                     what, ndim, view->format ? view->format : "?", view->ndim);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+static int
+get_double(PyObject *obj, double *out, const char *what)
+{
+    double v = PyFloat_AsDouble(obj);
+    if (v == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError, "%s: a float expected, got %.100s", what,
+                     Py_TYPE(obj)->tp_name);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* ---------------------------------------------------------------- moment sums */
+
+/* The 7 rows of window_fits at sample i: x, s, s², s³, s⁴, x s, x s² (the same products). */
+#define ROWS 7
+static inline void
+rows_at(const double *x, const double *t, Py_ssize_t i, double tk, double invW, double q[ROWS])
+{
+    double s = (t[i] - tk) * invW;
+    double s2 = s * s;
+    q[0] = x[i];
+    q[1] = s;
+    q[2] = s2;
+    q[3] = s * s2;
+    q[4] = s2 * s2;
+    q[5] = s * x[i];
+    q[6] = s2 * x[i];
+}
+
+/* numpy's pairwise summation (DOUBLE_pairwise_sum) of each row over samples [i0, i0 + n). */
+static void
+pairwise7(const double *x, const double *t, Py_ssize_t i0, Py_ssize_t n, double tk,
+          double invW, double res[ROWS])
+{
+    double q[ROWS];
+    int k;
+    if (n < 8) {
+        for (k = 0; k < ROWS; k++) res[k] = -0.0;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            rows_at(x, t, i0 + i, tk, invW, q);
+            for (k = 0; k < ROWS; k++) res[k] += q[k];
+        }
+    }
+    else if (n <= PW_BLOCKSIZE) {
+        double r[8][ROWS];
+        Py_ssize_t i;
+        int j;
+        for (j = 0; j < 8; j++) {
+            rows_at(x, t, i0 + j, tk, invW, r[j]);
+        }
+        for (i = 8; i < n - (n % 8); i += 8) {
+            for (j = 0; j < 8; j++) {
+                rows_at(x, t, i0 + i + j, tk, invW, q);
+                for (k = 0; k < ROWS; k++) r[j][k] += q[k];
+            }
+        }
+        for (k = 0; k < ROWS; k++) {
+            res[k] = ((r[0][k] + r[1][k]) + (r[2][k] + r[3][k])) +
+                     ((r[4][k] + r[5][k]) + (r[6][k] + r[7][k]));
+        }
+        for (; i < n; i++) {
+            rows_at(x, t, i0 + i, tk, invW, q);
+            for (k = 0; k < ROWS; k++) res[k] += q[k];
+        }
+    }
+    else {
+        Py_ssize_t n2 = n / 2;
+        double hi[ROWS];
+        n2 -= n2 % 8;
+        pairwise7(x, t, i0, n2, tk, invW, res);
+        pairwise7(x, t, i0 + n2, n - n2, tk, invW, hi);
+        for (k = 0; k < ROWS; k++) res[k] = res[k] + hi[k];
+    }
+}
+
+PyDoc_STRVAR(moment_sums_doc,
+"moment_sums(xt, lo, hi, tk, invW) -> (Σx, Σs, Σs², Σs³, Σs⁴, Σxs, Σxs²)\n\n"
+"Over samples [lo, hi) (hi > lo) of xt (2 x N float64: values, stamps in s), s = (t - tk) invW.");
+
+static PyObject *
+moment_sums(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer view;
+    Py_ssize_t lo, hi, n;
+    double tk, invW, sums[ROWS], rest[ROWS];
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "moment_sums takes 5 arguments (xt, lo, hi, tk, invW)");
+        return NULL;
+    }
+    lo = PyLong_AsSsize_t(args[1]);
+    if (lo == -1 && PyErr_Occurred()) return NULL;
+    hi = PyLong_AsSsize_t(args[2]);
+    if (hi == -1 && PyErr_Occurred()) return NULL;
+    if (get_double(args[3], &tk, "tk") < 0 || get_double(args[4], &invW, "invW") < 0)
+        return NULL;
+    if (get_f64(args[0], &view, 2, 0, "xt") < 0) return NULL;
+    n = view.shape[1];
+    if (view.shape[0] != 2 || lo < 0 || hi > n || hi <= lo) {
+        PyErr_Format(PyExc_ValueError,
+                     "moment_sums: xt must be 2 x N and 0 <= lo < hi <= N (shape %zd x %zd, "
+                     "lo %zd, hi %zd)", view.shape[0], n, lo, hi);
+        PyBuffer_Release(&view);
+        return NULL;
+    }
+    {
+        const double *x = (const double *)view.buf, *t = x + n;
+        /* np.add.reduceat: the first element, then (when more) += the pairwise sum of the rest */
+        rows_at(x, t, lo, tk, invW, sums);
+        if (hi - lo > 1) {
+            pairwise7(x, t, lo + 1, hi - lo - 1, tk, invW, rest);
+            for (int k = 0; k < ROWS; k++) sums[k] += rest[k];
+        }
+    }
+    PyBuffer_Release(&view);
+    return Py_BuildValue("(ddddddd)", sums[0], sums[1], sums[2], sums[3], sums[4], sums[5],
+                         sums[6]);
+}
+
+/* ---------------------------------------------------------------- np.interp */
+
+static inline Py_ssize_t
+linear_search(double key, const double *arr, Py_ssize_t len, Py_ssize_t i0)
+{
+    Py_ssize_t i;
+    for (i = i0; i < len && key >= arr[i]; i++)
+        ;
+    return i - 1;
+}
+
+/* numpy's binary_search_with_guess, unchanged. */
+static Py_ssize_t
+binary_search_with_guess(double key, const double *arr, Py_ssize_t len, Py_ssize_t guess)
+{
+    Py_ssize_t imin = 0, imax = len;
+    if (key > arr[len - 1]) return len;
+    else if (key < arr[0]) return -1;
+    if (len <= 4) return linear_search(key, arr, len, 1);
+    if (guess > len - 3) guess = len - 3;
+    if (guess < 1) guess = 1;
+    if (key < arr[guess]) {
+        if (key < arr[guess - 1]) {
+            imax = guess - 1;
+            if (guess > LIKELY_IN_CACHE_SIZE && key >= arr[guess - LIKELY_IN_CACHE_SIZE]) {
+                imin = guess - LIKELY_IN_CACHE_SIZE;
+            }
+        }
+        else {
+            return guess - 1;
+        }
+    }
+    else {
+        if (key < arr[guess + 1]) return guess;
+        else if (key < arr[guess + 2]) return guess + 1;
+        else {
+            imin = guess + 2;
+            if (guess < len - LIKELY_IN_CACHE_SIZE - 1 &&
+                key < arr[guess + LIKELY_IN_CACHE_SIZE]) {
+                imax = guess + LIKELY_IN_CACHE_SIZE;
+            }
+        }
+    }
+    while (imin < imax) {
+        const Py_ssize_t imid = imin + ((imax - imin) >> 1);
+        if (key >= arr[imid]) imin = imid + 1;
+        else imax = imid;
+    }
+    return imin - 1;
+}
+
+/* np.interp(z, dx, dy) into res (lenz points; lenxp >= 1 sample points; left/right = the end
+ * values), numpy's arr_interp. The slopes are computed as there (precomputed or not, the same
+ * expression). */
+static void
+interp(const double *dz, Py_ssize_t lenz, const double *dx, const double *dy, Py_ssize_t lenxp,
+       double *res)
+{
+    const double lval = dy[0], rval = dy[lenxp - 1];
+    Py_ssize_t i, j = 0;
+    if (lenxp == 1) {
+        for (i = 0; i < lenz; ++i) {
+            const double x_val = dz[i];
+            res[i] = (x_val < dx[0]) ? lval : ((x_val > dx[0]) ? rval : dy[0]);
+        }
+        return;
+    }
+    for (i = 0; i < lenz; ++i) {
+        const double x_val = dz[i];
+        if (isnan(x_val)) {
+            res[i] = x_val;
+            continue;
+        }
+        j = binary_search_with_guess(x_val, dx, lenxp, j);
+        if (j == -1) res[i] = lval;
+        else if (j == lenxp) res[i] = rval;
+        else if (j == lenxp - 1) res[i] = dy[j];
+        else if (dx[j] == x_val) res[i] = dy[j];
+        else {
+            const double slope = (dy[j + 1] - dy[j]) / (dx[j + 1] - dx[j]);
+            res[i] = slope * (x_val - dx[j]) + dy[j];
+            if (isnan(res[i])) {
+                res[i] = slope * (x_val - dx[j + 1]) + dy[j + 1];
+                if (isnan(res[i]) && dy[j] == dy[j + 1]) res[i] = dy[j];
+            }
+        }
+    }
+}
+
+/* ---------------------------------------------------------------- coasting envelope */
+
+/* forecast._wkb_valid_on_path on the end points x0, x1 of a monotonic path. */
+static int
+wkb_valid_on_path(double x0, double x1, double a, double s, double x_min)
+{
+    const double tol = 1e-9;
+    double lo = x0, hi = x1;
+    if (!(x0 <= x1)) {
+        lo = x1;
+        hi = x0;
+    }
+    return lo > 0.0 && lo >= x_min * (1.0 + tol) && s + a * lo > tol * (fabs(s) + fabs(a) * lo) &&
+           s + a * hi > tol * (fabs(s) + fabs(a) * hi);
+}
+
+PyDoc_STRVAR(coasting_path_doc,
+"coasting_path(unit, tau, e, f, t, x, q, -dY, -kappa, scale, x_now, descent, cap, a, s, x_min,\n"
+"              k1) -> 0 (x = ln E) or 1 (WKB invalid somewhere: x, q = x, Q)\n\n"
+"The array part of forecast.envelope_coasting (its _coasting_path_numpy): unit, tau the grid\n"
+"(n points), e, f, t work buffers, x, q the outputs (n float64 each); then its 10 scalars.");
+
+enum { P_MDY, P_MKAPPA, P_SCALE, P_XNOW, P_DESCENT, P_CAP, P_A, P_S, P_XMIN, P_K1, P_COUNT };
+#define N_ARRAYS 7
+
+static int
+coasting_compute(const double *unit, const double *tau, double *e, double *f, double *t,
+                 double *x, double *q, Py_ssize_t n, const double *p)
+{
+    Py_ssize_t i;
+    int monotonic, all_valid = 1;
+    double x0;
+    for (i = 0; i < n; i++) e[i] = exp(unit[i] * p[P_MDY]);  /* e = e^{-ΔY} */
+    for (i = 0; i < n; i++) f[i] = exp(e[i] * p[P_MKAPPA]);  /* dt/dY up to a constant */
+    t[0] = 0.0;
+    for (i = 1; i < n; i++) t[i] = f[i] + f[i - 1];  /* the trapezoid's terms */
+    for (i = 1; i < n; i++) t[i] = t[i - 1] + t[i];  /* np.add.accumulate */
+    for (i = 0; i < n; i++) t[i] = t[i] * p[P_SCALE];
+    interp(tau, n, t, e, n, x);
+    for (i = 0; i < n; i++) x[i] = x[i] * p[P_XNOW];
+    monotonic = isfinite(t[n - 1]);
+    if (p[P_DESCENT] != 0.0) {
+        const double cap = p[P_CAP];
+        if (!(monotonic && x[n - 1] < cap * (1.0 - 1e-9))) {
+            for (i = 0; i < n; i++) {
+                if (x[i] > cap) x[i] = cap;  /* np.minimum (NaN kept) */
+            }
+        }
+    }
+    for (i = 0; i < n; i++) {
+        double v = x[i] * p[P_A];
+        v = v + p[P_S];
+        q[i] = v * x[i];
+        all_valid &= (q[i] > 0.0) & (x[i] >= p[P_XMIN]);
+    }
+    if (!(monotonic && wkb_valid_on_path(x[0], x[n - 1], p[P_A], p[P_S], p[P_XMIN])) &&
+        !all_valid) {
+        return 1;
+    }
+    for (i = 0; i < n; i++) x[i] = x[i] * p[P_K1] - log(q[i]) * 0.25;  /* ln E = k1 x - ¼ ln Q */
+    x0 = x[0];
+    for (i = 0; i < n; i++) x[i] = x[i] - x0;
+    return 0;
+}
+
+static PyObject *
+coasting_path(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const char *names[N_ARRAYS] = {"unit", "tau", "e", "f", "t", "x", "q"};
+    Py_buffer v[N_ARRAYS];
+    double p[P_COUNT];
+    int got = 0, rc = -1;
+    Py_ssize_t n;
+    (void)self;
+    if (nargs != N_ARRAYS + P_COUNT) {
+        PyErr_Format(PyExc_TypeError, "coasting_path takes %d arguments", N_ARRAYS + P_COUNT);
+        return NULL;
+    }
+    for (int k = 0; k < P_COUNT; k++) {
+        if (get_double(args[N_ARRAYS + k], &p[k], "coasting_path scalar") < 0) return NULL;
+    }
+    for (got = 0; got < N_ARRAYS; got++) {
+        if (get_f64(args[got], &v[got], 1, got >= 2, names[got]) < 0) goto done;
+    }
+    n = v[0].shape[0];
+    for (int k = 1; k < N_ARRAYS; k++) {
+        if (v[k].shape[0] != n) {
+            PyErr_Format(PyExc_ValueError, "coasting_path: %s has %zd points, unit %zd", names[k],
+                         v[k].shape[0], n);
+            goto done;
+        }
+    }
+    if (n < 1) {
+        PyErr_SetString(PyExc_ValueError, "coasting_path: no points");
+        goto done;
+    }
+    rc = coasting_compute((const double *)v[0].buf, (const double *)v[1].buf, (double *)v[2].buf,
+                          (double *)v[3].buf, (double *)v[4].buf, (double *)v[5].buf,
+                          (double *)v[6].buf, n, p);
+done:
+    while (got-- > 0) PyBuffer_Release(&v[got]);
+    if (rc < 0) return NULL;
+    return PyLong_FromLong(rc);
+}
+
+/* ---------------------------------------------------------------- module */
+
+static PyMethodDef methods[] = {
+    {"moment_sums", (PyCFunction)(void (*)(void))moment_sums, METH_FASTCALL, moment_sums_doc},
+    {"coasting_path", (PyCFunction)(void (*)(void))coasting_path, METH_FASTCALL,
+     coasting_path_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_native",
+    "Compiled kernels of the forecast tick (see _native.c; the numpy functions are the "
+    "specification).",
+    -1, methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC
+PyInit__native(void)
+{
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL) return NULL;
+    if (PyModule_AddIntConstant(m, "ABI", NATIVE_ABI) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}
