@@ -12,7 +12,9 @@ forecast.rate_hz). Two baselines in the same run say how fast the machine is at 
 np.exp on 200 points, and the whole pitchstab_ros package as it was at git revision ``--before``
 (default 56941ec, before this round's faster tick; extracted with git archive and run in a child
 process, skipped when git or the revision is missing) on the same samples: the "x before"
-columns are its tick CPU median and p99 / this one's.
+columns are its tick CPU median and p99 / this one's. "numpy CPU" is this package on its numpy
+path (PITCHSTAB_NATIVE=0, a child process, same samples), "x numpy" its median and p99 / this
+run's (the compiled kernel of pitchstab_ros.physics.native when active, as printed).
 Targets (issue 10 point 3): the forecast tick median <= 30 µs, p99 <= 100 µs.
 ``--band``: the coasting flights with and without the critical altitude's tolerance band
 (``vehicle.tolerance.*``, issue 12: <= +30 µs median over the plain tick), runs interleaved.
@@ -103,10 +105,13 @@ def before_tree(rev: str, into: str) -> bool:
     return True
 
 
-def measure_before(tree: str, name: str, repeat: int) -> np.ndarray:
-    """The tick CPU times (µs) of scenario ``name`` with the package in ``tree`` (a child
-    process, so that every module is the old one: monitor, filter, forecast, kernels, ...)."""
-    env = dict(os.environ, PYTHONPATH=tree + os.pathsep + os.environ.get("PYTHONPATH", ""))
+def measure_before(tree: str | None, name: str, repeat: int, **env_extra: str) -> np.ndarray:
+    """The tick CPU times (µs) of scenario ``name`` in a child process: with the package in
+    ``tree`` (so that every module is the old one: monitor, filter, forecast, kernels, ...), or
+    this one (``tree`` None) with the environment ``env_extra`` (PITCHSTAB_NATIVE=0)."""
+    env = dict(os.environ, **env_extra)
+    if tree is not None:
+        env["PYTHONPATH"] = tree + os.pathsep + os.environ.get("PYTHONPATH", "")
     out = subprocess.run(
         [sys.executable, __file__, "--child", name, "--repeat", str(repeat)],
         capture_output=True, text=True, check=True, env=env, timeout=1800,
@@ -239,13 +244,21 @@ def main() -> None:
     print(f"numpy baseline: np.exp on 200 points {baseline():.2f} µs")
     if before is None:
         print(f"(no baseline monitor: git revision {args.before} not available)")
+    from pitchstab_ros.physics import native  # (not in the --before child: older trees lack it)
+
+    print(f"compiled kernel (pitchstab_ros.physics.native): {native.status()}")
     print(
         f"{'scenario':32s} {'input shape':26s} {'regime seen':22s} {'sample wall µs':>17s}"
-        f" {'tick wall µs':>17s} {'tick CPU µs':>17s} {'x before':>13s}"
+        f" {'tick wall µs':>17s} {'tick CPU µs':>17s} {'numpy CPU µs':>17s} {'x numpy':>13s}"
+        f" {'x before':>13s}"
     )
-    print(f"{'':32s} {'':26s} {'':22s}" + f" {'median':>8s} {'p99':>8s}" * 3 + "  median   p99")
+    print(f"{'':32s} {'':26s} {'':22s}" + f" {'median':>8s} {'p99':>8s}" * 4 + "  median   p99" * 2)
     for name, cfg, ss in scenarios():
         ps, pt, ct, regimes = measure(Monitor, cfg, ss, args.repeat)
+        # the same flight on the numpy path (PITCHSTAB_NATIVE=0, a child process)
+        cn = measure_before(None, name, args.repeat, PITCHSTAB_NATIVE="0")
+        vs_numpy = f"{np.median(cn) / np.median(ct):.2f}"
+        vs_numpy += f" {np.percentile(cn, 99) / np.percentile(ct, 99):5.2f}"
         ratio = "-"
         if before is not None:
             cb = measure_before(before, name, args.repeat)
@@ -258,7 +271,8 @@ def main() -> None:
             f"{name:32s} {shape(cfg, ss):26s} {seen[:22]:22s}"
             f" {np.median(ps):8.2f} {np.percentile(ps, 99):8.2f}"
             f" {np.median(pt):8.1f} {np.percentile(pt, 99):8.1f}"
-            f" {np.median(ct):8.1f} {np.percentile(ct, 99):8.1f} {ratio:>13s}"
+            f" {np.median(ct):8.1f} {np.percentile(ct, 99):8.1f}"
+            f" {np.median(cn):8.1f} {np.percentile(cn, 99):8.1f} {vs_numpy:>13s} {ratio:>13s}"
         )
     print(
         f"(forecast.points = {cfg.points}; {args.repeat} runs each; wall = perf_counter, "

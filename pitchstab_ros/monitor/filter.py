@@ -105,8 +105,14 @@ def _apply(
 
 def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> dict[str, Fit]:
     """The local polynomial of every channel at ``tk`` (s) over the window ``W`` (s), degree
-    ``deg``: the moment sums of every window (compiled, or :func:`moment_sums_numpy`); inputs
-    sampled at the same stamps share the solution of their (identical) normal matrix."""
+    ``deg``: the moment sums of every window in one numpy pass (:func:`moment_sums_numpy`);
+    inputs sampled at the same stamps share the solution of their (identical) normal matrix.
+    With the compiled kernel (pitchstab_ros.physics.native) its ``window_fit`` does all of
+    this per channel, the same operations (this function is its specification)."""
+    kernel = _kernel
+    if kernel is not None:  # the same, channel by channel: window, sums and _solve in C
+        fit = kernel.window_fit
+        return {ch.name: fit(ch.xtb, len(ch.ts), tk, W, deg) for ch in channels}
     invW = 1.0 / W
     nmin = deg + 2
     fits: dict[str, Fit] = {}
@@ -124,11 +130,7 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
         segs.append((ch, lo, hi))
     if not segs:
         return fits
-    kernel = _kernel
-    if kernel is not None:
-        sums = [kernel.moment_sums(ch.xtb, lo, hi, tk, invW) for ch, lo, hi in segs]
-    else:
-        sums = moment_sums_numpy(segs, tk, invW)
+    sums = moment_sums_numpy(segs, tk, invW)
     key, inv = None, None
     for (ch, lo, hi), row in zip(segs, sums, strict=True):
         n = hi - lo

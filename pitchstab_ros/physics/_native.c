@@ -7,6 +7,9 @@
  *                  pitchstab_ros.monitor.filter.window_fits (its _sums_numpy: the products, then
  *                  np.add.reduceat, i.e. the first element + numpy's pairwise summation of the
  *                  rest, numpy/_core/src/umath/loops_utils.h.src).
+ *   window_fit     one input's whole fit in window_fits: the window (bisect on the stamps, as
+ *                  Python's bisect module), those sums and filter._solve (its _cofactors and
+ *                  _apply, the same expressions evaluated left to right).
  *   coasting_path  the array part of pitchstab_ros.monitor.forecast.envelope_coasting (the
  *                  numpy reference: _coasting_path_numpy): exp, the cumulative trapezoid,
  *                  np.interp (numpy's arr_interp and binary_search_with_guess,
@@ -175,6 +178,133 @@ moment_sums(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     PyBuffer_Release(&view);
     return Py_BuildValue("(ddddddd)", sums[0], sums[1], sums[2], sums[3], sums[4], sums[5],
                          sums[6]);
+}
+
+/* ---------------------------------------------------------------- the window fit */
+
+/* Python's bisect.bisect_right / bisect_left on a[lo:hi], the same comparisons. */
+static Py_ssize_t
+bisect_right(const double *a, double x, Py_ssize_t lo, Py_ssize_t hi)
+{
+    while (lo < hi) {
+        Py_ssize_t mid = (lo + hi) / 2;
+        if (x < a[mid]) hi = mid;
+        else lo = mid + 1;
+    }
+    return lo;
+}
+
+static Py_ssize_t
+bisect_left(const double *a, double x, Py_ssize_t lo, Py_ssize_t hi)
+{
+    while (lo < hi) {
+        Py_ssize_t mid = (lo + hi) / 2;
+        if (a[mid] < x) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+/* filter._solve on the sums S = (Σx, Σs, Σs², Σs³, Σs⁴, Σxs, Σxs²) (its _cofactors, _apply). */
+static void
+solve(const double S[ROWS], double S0, long deg, double invW, double out[3])
+{
+    const double B0 = S[0], S1 = S[1], S2 = S[2], S3 = S[3], S4 = S[4], B1 = S[5], B2 = S[6];
+    if (deg >= 2) {
+        double c00 = S2 * S4 - S3 * S3;
+        double c01 = S2 * S3 - S1 * S4;
+        double c02 = S1 * S3 - S2 * S2;
+        double det = S0 * c00 + S1 * c01 + S2 * c02;
+        if (fabs(det) > 1e-9 * fabs(S0 * S2 * S4)) {
+            double c11 = S0 * S4 - S2 * S2, c12 = S1 * S2 - S0 * S3, c22 = S0 * S2 - S1 * S1;
+            double a0 = (c00 * B0 + c01 * B1 + c02 * B2) / det;
+            double a1 = (c01 * B0 + c11 * B1 + c12 * B2) / det;
+            double a2 = (c02 * B0 + c12 * B1 + c22 * B2) / det;
+            out[0] = a0;
+            out[1] = a1 * invW;
+            out[2] = 2.0 * a2 * invW * invW;
+            return;
+        }
+        deg = 1;
+    }
+    if (deg == 1) {
+        double det = S0 * S2 - S1 * S1;
+        if (fabs(det) > 1e-9 * fabs(S0 * S2)) {
+            out[0] = (S2 * B0 - S1 * B1) / det;
+            out[1] = ((S0 * B1 - S1 * B0) / det) * invW;
+            out[2] = 0.0;
+            return;
+        }
+    }
+    out[0] = B0 / S0;
+    out[1] = 0.0;
+    out[2] = 0.0;
+}
+
+PyDoc_STRVAR(window_fit_doc,
+"window_fit(xt, count, tk, W, deg) -> (x, x', x'', n, span)\n\n"
+"One channel of filter.window_fits: xt its 2 x N buffer (values, stamps in s), count its\n"
+"samples (len(ts) <= N), tk the tick (s), W the window (s), deg the degree.");
+
+static PyObject *
+window_fit(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer view;
+    Py_ssize_t count, ncol, lo, hi, n;
+    long deg;
+    double tk, W, invW, sums[ROWS], rest[ROWS], res[3];
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "window_fit takes 5 arguments (xt, count, tk, W, deg)");
+        return NULL;
+    }
+    count = PyLong_AsSsize_t(args[1]);
+    if (count == -1 && PyErr_Occurred()) return NULL;
+    if (get_double(args[2], &tk, "tk") < 0 || get_double(args[3], &W, "W") < 0) return NULL;
+    deg = PyLong_AsLong(args[4]);
+    if (deg == -1 && PyErr_Occurred()) return NULL;
+    if (deg < 0 || deg > 1000) {
+        PyErr_Format(PyExc_ValueError, "window_fit: degree %ld out of range", deg);
+        return NULL;
+    }
+    if (get_f64(args[0], &view, 2, 0, "xt") < 0) return NULL;
+    ncol = view.shape[1];
+    if (view.shape[0] != 2 || count < 0 || count > ncol || ncol < 1) {
+        PyErr_Format(PyExc_ValueError,
+                     "window_fit: xt must be 2 x N (N >= 1) and 0 <= count <= N (shape %zd x %zd, "
+                     "count %zd)", view.shape[0], ncol, count);
+        PyBuffer_Release(&view);
+        return NULL;
+    }
+    {
+        const double *x = (const double *)view.buf, *t = x + ncol;
+        invW = 1.0 / W;
+        hi = bisect_right(t, tk, 0, count);
+        lo = bisect_left(t, tk - W, 0, hi);
+        if (hi - lo < deg + 2) {
+            lo = bisect_left(t, tk - 5.0 * W, 0, hi);
+            if (lo < hi - (deg + 2)) lo = hi - (deg + 2);
+            if (lo < 0) lo = 0;
+        }
+        n = hi - lo;
+        if (n == 0) {
+            /* nothing within 5 W: hold the last value (x[hi - 1], Python's index -1 at hi 0) */
+            double held = x[hi > 0 ? hi - 1 : ncol - 1];
+            PyBuffer_Release(&view);
+            return Py_BuildValue("(dddnd)", held, 0.0, 0.0, (Py_ssize_t)1, 0.0);
+        }
+        rows_at(x, t, lo, tk, invW, sums);
+        if (n > 1) {
+            pairwise7(x, t, lo + 1, n - 1, tk, invW, rest);
+            for (int k = 0; k < ROWS; k++) sums[k] += rest[k];
+        }
+        solve(sums, (double)n, deg < n ? deg : (long)(n - 1), invW, res);
+        {
+            double span = t[hi - 1] - t[lo];
+            PyBuffer_Release(&view);
+            return Py_BuildValue("(dddnd)", res[0], res[1], res[2], n, span);
+        }
+    }
 }
 
 /* ---------------------------------------------------------------- np.interp */
@@ -375,6 +505,7 @@ done:
 
 static PyMethodDef methods[] = {
     {"moment_sums", (PyCFunction)(void (*)(void))moment_sums, METH_FASTCALL, moment_sums_doc},
+    {"window_fit", (PyCFunction)(void (*)(void))window_fit, METH_FASTCALL, window_fit_doc},
     {"coasting_path", (PyCFunction)(void (*)(void))coasting_path, METH_FASTCALL,
      coasting_path_doc},
     {NULL, NULL, 0, NULL},
