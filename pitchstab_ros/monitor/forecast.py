@@ -179,13 +179,13 @@ def envelope_coasting(
     # (−ΔY, −κ, scale, x_now, descending, the ground's cap on x, a, s, x_min, k1)
     p = (-dY_total, -kappa, scale, x_now, dY_total < 0.0, max(1.0, x_now), k3 - k1 * k1, s)
     kernel = _kernel
-    if kernel is None:
-        x, Q, valid = coasting_path_numpy(grid, *p, x_min, k1)
-    else:
-        x, Q = np.empty(grid.tau.shape), grid.b_q
-        valid = not kernel.coasting_path(
-            grid.unit, grid.tau, grid.b_e, grid.b_f, grid.b_t, x, Q, *p, x_min, k1
+    if kernel is not None:  # the same in C, _held_where_invalid included
+        x = np.empty(grid.tau.shape)
+        kernel.coasting_path(
+            grid.unit, grid.tau, grid.b_e, grid.b_f, grid.b_t, x, grid.b_q, *p, x_min, k1
         )
+        return x
+    x, Q, valid = coasting_path_numpy(grid, *p, x_min, k1)
     return x if valid else _held_where_invalid(x, Q, k1, x_min)
 
 

@@ -14,7 +14,8 @@
  *                  numpy reference: _coasting_path_numpy): exp, the cumulative trapezoid,
  *                  np.interp (numpy's arr_interp and binary_search_with_guess,
  *                  numpy/_core/src/multiarray/compiled_base.c), the hold at the ground, Q,
- *                  the WKB validity test and ln E = k1 x - log(Q)/4 - (its first value).
+ *                  the WKB validity test and ln E = k1 x - log(Q)/4 - (its first value), or
+ *                  where that test fails its _held_where_invalid.
  *
  * Compile flags (setup.py): -O2 -ffp-contract=off: no fused multiply-add contraction (it would
  * round a*b+c once instead of twice, unlike numpy's separate ufunc passes) and no -ffast-math
@@ -414,12 +415,33 @@ wkb_valid_on_path(double x0, double x1, double a, double s, double x_min)
 
 PyDoc_STRVAR(coasting_path_doc,
 "coasting_path(unit, tau, e, f, t, x, q, -dY, -kappa, scale, x_now, descent, cap, a, s, x_min,\n"
-"              k1) -> 0 (x = ln E) or 1 (WKB invalid somewhere: x, q = x, Q)\n\n"
+"              k1) -> 0, or 1 where the WKB form fails somewhere (then held)\n\n"
 "The array part of forecast.envelope_coasting (its _coasting_path_numpy): unit, tau the grid\n"
-"(n points), e, f, t work buffers, x, q the outputs (n float64 each); then its 10 scalars.");
+"(n points), e, f, t, q work buffers, x the result, ln E (n float64 each); then its 10\n"
+"scalars.");
 
 enum { P_MDY, P_MKAPPA, P_SCALE, P_XNOW, P_DESCENT, P_CAP, P_A, P_S, P_XMIN, P_K1, P_COUNT };
 #define N_ARRAYS 7
+
+/* forecast._held_where_invalid into x: ln E where Q > 0 and x >= x_min, held at the last such
+ * value after it, 0 before the first one (and everywhere when there is none), minus the first. */
+static void
+held_where_invalid(double *x, const double *q, Py_ssize_t n, double k1, double x_min)
+{
+    int have = 0;
+    double ref = 0.0, cur = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if ((q[i] > 0.0) & (x[i] >= x_min)) {
+            double v = k1 * x[i] - 0.25 * log(q[i]);  /* §7 */
+            if (!have) {
+                ref = v;
+                have = 1;
+            }
+            cur = v - ref;
+        }
+        x[i] = have ? cur : 0.0;
+    }
+}
 
 static int
 coasting_compute(const double *unit, const double *tau, double *e, double *f, double *t,
@@ -453,6 +475,7 @@ coasting_compute(const double *unit, const double *tau, double *e, double *f, do
     }
     if (!(monotonic && wkb_valid_on_path(x[0], x[n - 1], p[P_A], p[P_S], p[P_XMIN])) &&
         !all_valid) {
+        held_where_invalid(x, q, n, p[P_K1], p[P_XMIN]);
         return 1;
     }
     for (i = 0; i < n; i++) x[i] = x[i] * p[P_K1] - log(q[i]) * 0.25;  /* ln E = k1 x - ¼ ln Q */
