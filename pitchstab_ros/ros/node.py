@@ -79,6 +79,7 @@ from pitchstab_ros.monitor import (
 )
 from pitchstab_ros.monitor.cdr_inputs import cdr_sample, float64_value
 from pitchstab_ros.monitor.outputs import status_prefix, vehicle_id
+from pitchstab_ros.physics import native
 from pitchstab_ros.text import first_line
 
 from .convert import diagnostic_array, import_message, time_msg
@@ -535,6 +536,7 @@ class PitchstabMonitor(Node):
             *((f"undecodable.{k}", str(v)) for k, v in self._undecodable.items()),
             ("output_thread", "true" if outputs is not None else "false"),
             ("output_ticks_dropped", str(outputs.dropped if outputs is not None else 0)),
+            ("native_kernel", native.status()),  # the compiled tick kernel: true / false (why)
         ]
         return StatusFields(level, f"{self._status_name}: node", msg, "", tuple(values))
 
