@@ -51,8 +51,8 @@ def test_colcon_build_installs_ament_layout(tmp_path):
         ROOT,
         src,
         ignore=shutil.ignore_patterns(
-            ".venv", ".git", "build", "install", "log", "*.egg-info", "bags"
-        ),
+            ".venv", ".git", "build", "install", "log", "*.egg-info", "bags", "*.so"
+        ),  # (no in-place build of the kernel: colcon must compile it)
     )
     env = {k: v for k, v in os.environ.items() if not k.startswith("COLCON")}
     r = subprocess.run(
@@ -80,3 +80,18 @@ def test_colcon_build_installs_ament_layout(tmp_path):
     assert launch_problems(share / "launch", share, scripts) == []
     marker = inst / "share" / "ament_index" / "resource_index" / "packages" / "pitchstab_ros"
     assert marker.is_file()
+    # The compiled forecast kernel is built and installed (where the build has a compiler and
+    # the Python headers, as here: the one that runs the tests), and the installed tree selects it.
+    site = inst / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
+    assert list((site / "pitchstab_ros" / "physics").glob("_native*.so")), r.stdout[-3000:]
+    probe = "from pitchstab_ros.physics import native; print(native.status(), native.__file__)"
+    out = subprocess.run(
+        [sys.executable, "-c", probe],
+        cwd=tmp_path,
+        env={**env, "PYTHONPATH": str(site), "PITCHSTAB_NATIVE": "1"},
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    ).stdout.split()
+    assert out[0] == "true" and Path(out[1]).is_relative_to(site), out
