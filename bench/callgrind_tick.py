@@ -8,6 +8,7 @@ Each flight of bench/bench_monitor.py's scenarios is pushed through Monitor unde
 (``Monitor._assess``: the window fits, coefficients, atmosphere refit, regime, critical
 altitudes, envelope, level; called through ``functools.reduce``, whose C function callgrind's
 ``--toggle-collect`` follows), over the number of assessed ticks.
+"numpy": the same with ``PITCHSTAB_NATIVE=0`` (the numpy path instead of the compiled kernel).
 ``--before REV``: the same for the whole ``pitchstab_ros`` package at git revision REV (extracted
 with ``git archive``), side by side. ``--band``: the coasting flights with and without the
 tolerance band (``vehicle.tolerance.*`` of bench_monitor.py), and np.exp on 200 points counted
@@ -62,10 +63,13 @@ def child(flight: str) -> None:
     print(f"TICKS {n}")
 
 
-def per_tick(flight: str, pythonpath: str | None, keep: str | None = None) -> tuple[float, int]:
+def per_tick(
+    flight: str, pythonpath: str | None, keep: str | None = None, **env_extra: str
+) -> tuple[float, int]:
     """(instructions per assessed tick, assessed ticks) of one flight; ``keep``: a path for
-    callgrind's output (for callgrind_annotate)."""
-    env = dict(os.environ, PYTHONHASHSEED="0", _ROS_WHEELS_BOOTSTRAP_COMPLETE="1")
+    callgrind's output (for callgrind_annotate); ``env_extra``: more environment
+    (PITCHSTAB_NATIVE=0: the numpy path)."""
+    env = dict(os.environ, PYTHONHASHSEED="0", _ROS_WHEELS_BOOTSTRAP_COMPLETE="1", **env_extra)
     if pythonpath:
         env["PYTHONPATH"] = pythonpath + os.pathsep + env.get("PYTHONPATH", "")
     with tempfile.TemporaryDirectory() as tmp:
@@ -134,7 +138,11 @@ def main() -> None:
                 capture_output=True, check=True,
             ).stdout  # fmt: skip
             subprocess.run(["tar", "-x", "-C", old], input=tar, check=True)
+        from pitchstab_ros.physics import native
+
+        print(f"compiled kernel (pitchstab_ros.physics.native): {native.status()}")
         head = f"{'scenario':32s} {'input shape':26s} {'ticks':>6s} {'instr/tick':>12s}"
+        head += f" {'numpy':>12s} {'numpy/now':>10s}"
         if args.before:
             head += f" {'before':>12s} {'before/now':>10s}"
         print(head)
@@ -150,6 +158,8 @@ def main() -> None:
                 keep = str(Path(args.keep) / f"{name.split()[0]}-{len(ss)}.callgrind")
             now, ticks = per_tick(flight, None, keep)
             line = f"{name:32s} {shape(cfg, ss):26s} {ticks:6d} {now:12.0f}"
+            numpy_path, _t = per_tick(flight, None, PITCHSTAB_NATIVE="0")
+            line += f" {numpy_path:12.0f} {numpy_path / now:10.2f}"
             if args.before:
                 was, _t = per_tick(flight, old)
                 line += f" {was:12.0f} {was / now:10.2f}"

@@ -53,7 +53,7 @@ except ImportError:  # pragma: no cover - numpy < 2
     _interp = np.interp
 _mul = np.multiply
 _QUARTER = np.array(0.25)  # a 0-d array: no conversion of the constant at each call
-_kernel = native.KERNEL  # the compiled coasting path (pitchstab_ros.physics.native), or None
+_kernel = native.KERNEL  # the compiled kernel (pitchstab_ros.physics.native), or None: numpy
 
 
 class ForecastGrid:
@@ -307,6 +307,12 @@ def envelope_general(
     full = tau.shape
     bc = _bc_unclamped(vk, grid, st, rho0)
     b_t, c_t = bc if bc is not None else _bc_clamped(vk, tau, st, rho0)
+    kernel = _kernel
+    if kernel is not None:  # the same in C: the rest of this function and wkb_log_envelope
+        dt = grid.dt
+        out = np.empty(full)
+        n = kernel.wkb_general(b_t, c_t, out, grid.b_e, grid.b_f, dt, 0.5 / dt, -0.25 * dt)
+        return out, (_NAN if n == tau.size else float(tau[n]))
     n = tau.size
     t_unstable = _NAN
     if not float(c_t.min()) > 0.0:
@@ -371,6 +377,10 @@ def _bc_unclamped(
         T / m, Tl / m, 0.0,  # T(τ)/m
     )  # fmt: skip
     rows = np.dot(grid._coef, grid.powers)
+    kernel = _kernel
+    if kernel is not None:  # the ufuncs below in C, the same operations
+        kernel.bc_rows(grid.tau, rows, l1, (Td * V - T * Vd) / m)
+        return rows[3], rows[1]
     V_t, P, Q, b_t, T_m = rows[0], rows[1], rows[2], rows[3], rows[4]  # (no iteration)
     E = _mul(grid.tau, l1)
     np.exp(E, E)

@@ -16,6 +16,10 @@
  *                  numpy/_core/src/multiarray/compiled_base.c), the hold at the ground, Q,
  *                  the WKB validity test and ln E = k1 x - log(Q)/4 - (its first value), or
  *                  where that test fails its _held_where_invalid.
+ *   bc_rows        the ufunc tail of forecast._bc_unclamped (b, c along the trajectory from the
+ *                  rows of its np.dot, which stays numpy's: BLAS's sums are not replicated).
+ *   wkb_general    the rest of forecast.envelope_general: the first c <= 0, the Liouville
+ *                  Omega^2 by differences, the choice of form, kernels.wkb_log_envelope.
  *
  * Compile flags (setup.py): -O2 -ffp-contract=off: no fused multiply-add contraction (it would
  * round a*b+c once instead of twice, unlike numpy's separate ufunc passes) and no -ffast-math
@@ -524,6 +528,152 @@ done:
     return PyLong_FromLong(rc);
 }
 
+/* ---------------------------------------------------------------- general envelope */
+
+PyDoc_STRVAR(bc_rows_doc,
+"bc_rows(tau, rows, l1, k) -> None\n\n"
+"The ufunc tail of forecast._bc_unclamped in place on rows = (V, P, Q, B1 rho0 V, T/m) along\n"
+"tau (5 x n): rows[3] becomes b(tau) (Eq 5), rows[1] c(tau) (Eq 6); E = exp(l1 tau),\n"
+"k = (T' V - T V')/m.");
+
+static PyObject *
+bc_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer vt, vr;
+    double l1, kc;
+    Py_ssize_t n;
+    (void)self;
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "bc_rows takes 4 arguments (tau, rows, l1, k)");
+        return NULL;
+    }
+    if (get_double(args[2], &l1, "l1") < 0 || get_double(args[3], &kc, "k") < 0) return NULL;
+    if (get_f64(args[0], &vt, 1, 0, "tau") < 0) return NULL;
+    if (get_f64(args[1], &vr, 2, 1, "rows") < 0) {
+        PyBuffer_Release(&vt);
+        return NULL;
+    }
+    n = vt.shape[0];
+    if (vr.shape[0] != 5 || vr.shape[1] != n) {
+        PyErr_Format(PyExc_ValueError, "bc_rows: rows must be 5 x %zd (got %zd x %zd)", n,
+                     vr.shape[0], vr.shape[1]);
+        PyBuffer_Release(&vr);
+        PyBuffer_Release(&vt);
+        return NULL;
+    }
+    {
+        const double *tau = (const double *)vt.buf;
+        double *V = (double *)vr.buf, *P = V + n, *Q = P + n, *b = Q + n, *Tm = b + n;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double E = exp(tau[i] * l1);
+            double c;
+            b[i] = b[i] * E;
+            P[i] = P[i] * E;
+            E = E * E;
+            Q[i] = Q[i] * E;
+            c = P[i] - Q[i];
+            Tm[i] = Tm[i] / V[i];
+            b[i] = b[i] + Tm[i];  /* Eq 5, + T/(mV) */
+            Q[i] = V[i] * V[i];
+            Q[i] = kc / Q[i];
+            P[i] = c + Q[i];  /* Eq 6, + (T' V - T V')/(m V^2) */
+        }
+    }
+    PyBuffer_Release(&vr);
+    PyBuffer_Release(&vt);
+    Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(wkb_general_doc,
+"wkb_general(b, c, out, work1, work2, dt, half_over_dt, m_quarter_dt) -> n\n\n"
+"The envelope of forecast.envelope_general from b(tau), c(tau) on the uniform grid of step dt:\n"
+"n the points before the first c <= 0 (or NaN; all of them when none), out the ln envelope on\n"
+"them (Liouville, or simple where its Omega^2 <= 0 somewhere), NaN after them (0 on the first\n"
+"n when n < 2). work1, work2: n-point buffers.");
+
+static Py_ssize_t
+wkb_general_compute(const double *b, const double *c, double *out, double *bdot, double *om2,
+                    Py_ssize_t N, double dt, double half, double mqdt)
+{
+    Py_ssize_t n = N, i;
+    int liouville = 1;
+    const double *w;
+    double q0, acc;
+    for (i = 0; i < N; i++) {
+        if (!(c[i] > 0.0)) {
+            n = i;
+            break;
+        }
+    }
+    if (n < 2) {
+        for (i = 0; i < N; i++) out[i] = i < n ? 0.0 : NAN;
+        return n;
+    }
+    /* Liouville Omega^2 = c - b^2/4 - b'/2 (§7), b' by differences on the uniform grid */
+    for (i = 1; i < n - 1; i++) bdot[i] = (b[i + 1] - b[i - 1]) * half;
+    bdot[0] = (b[1] - b[0]) / dt;
+    bdot[n - 1] = (b[n - 1] - b[n - 2]) / dt;
+    for (i = 0; i < n; i++) {
+        double v = b[i] * b[i];
+        v = v * -0.25;
+        v = v + c[i];
+        om2[i] = v - 0.5 * bdot[i];
+        liouville &= om2[i] > 0.0;
+    }
+    w = liouville ? om2 : c;  /* overdamped somewhere: the simple form */
+    /* kernels.wkb_log_envelope: 1/4 ln(Omega^2(t0)/Omega^2) - 1/2 int b dt (trapezoid) */
+    q0 = 0.25 * log(w[0]);
+    for (i = 0; i < n; i++) out[i] = log(w[i]) * -0.25 + q0;
+    acc = 0.0;
+    for (i = 1; i < n; i++) {
+        double trap = b[i] + b[i - 1];
+        acc = i == 1 ? trap : acc + trap;  /* np.add.accumulate */
+        out[i] = out[i] + acc * mqdt;
+    }
+    for (i = n; i < N; i++) out[i] = NAN;
+    return n;
+}
+
+static PyObject *
+wkb_general(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    static const char *names[5] = {"b", "c", "out", "work1", "work2"};
+    Py_buffer v[5];
+    double dt, half, mqdt;
+    Py_ssize_t n = -1, N;
+    int got;
+    (void)self;
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "wkb_general takes 8 arguments");
+        return NULL;
+    }
+    if (get_double(args[5], &dt, "dt") < 0 || get_double(args[6], &half, "half_over_dt") < 0 ||
+        get_double(args[7], &mqdt, "m_quarter_dt") < 0)
+        return NULL;
+    for (got = 0; got < 5; got++) {
+        if (get_f64(args[got], &v[got], 1, got >= 2, names[got]) < 0) goto done;
+    }
+    N = v[0].shape[0];
+    for (int k = 1; k < 5; k++) {
+        if (v[k].shape[0] != N) {
+            PyErr_Format(PyExc_ValueError, "wkb_general: %s has %zd points, b %zd", names[k],
+                         v[k].shape[0], N);
+            goto done;
+        }
+    }
+    if (N < 2) {
+        PyErr_SetString(PyExc_ValueError, "wkb_general: at least 2 points");
+        goto done;
+    }
+    n = wkb_general_compute((const double *)v[0].buf, (const double *)v[1].buf,
+                            (double *)v[2].buf, (double *)v[3].buf, (double *)v[4].buf, N, dt,
+                            half, mqdt);
+done:
+    while (got-- > 0) PyBuffer_Release(&v[got]);
+    if (n < 0) return NULL;
+    return PyLong_FromSsize_t(n);
+}
+
 /* ---------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
@@ -531,6 +681,8 @@ static PyMethodDef methods[] = {
     {"window_fit", (PyCFunction)(void (*)(void))window_fit, METH_FASTCALL, window_fit_doc},
     {"coasting_path", (PyCFunction)(void (*)(void))coasting_path, METH_FASTCALL,
      coasting_path_doc},
+    {"bc_rows", (PyCFunction)(void (*)(void))bc_rows, METH_FASTCALL, bc_rows_doc},
+    {"wkb_general", (PyCFunction)(void (*)(void))wkb_general, METH_FASTCALL, wkb_general_doc},
     {NULL, NULL, 0, NULL},
 };
 
