@@ -28,6 +28,7 @@ from pitchstab_ros.physics import native
 pytestmark = pytest.mark.skipif(not native.ACTIVE, reason=f"no compiled kernel: {native.REASON}")
 kernel = native.KERNEL
 VEHICLES = ("finned_missile", "reentry_probe", "slender_reentry", "unstable_body")
+VKS = [K.VehicleConstants.of(config_for(v).vehicle) for v in VEHICLES]  # the shipped vehicles
 
 
 def bits_equal(a: object, b: object) -> bool:
@@ -195,8 +196,7 @@ def test_coasting_envelope_is_the_numpy_path(numpy_path, monkeypatch):
 
     monkeypatch.setattr(forecast, "_held_where_invalid", counted)
     for trial in range(3000):
-        cfg = config_for(VEHICLES[trial % len(VEHICLES)])
-        vk = K.VehicleConstants.of(cfg.vehicle)
+        vk = VKS[trial % len(VKS)]
         rho0 = float(rng.choice([1.225, rng.uniform(0.5, 3.0)]))
         beta = 1.0 / float(rng.uniform(5000.0, 9000.0))
         gamma0 = float(
@@ -260,3 +260,75 @@ def test_every_assessment_is_the_numpy_paths(name, cfg, ss, monkeypatch):
         assert a.keys() == b.keys()
         for key, value in b.items():
             assert _same(a[key], value), (name, b["t"], key, a[key], value)
+
+
+# ---------------------------------------------------------------- the general envelope
+
+
+def _general_state(rng: np.random.Generator) -> State:
+    """A random state of every thrust and clamp case (as test_monitor_forecast_fast.py)."""
+    st = State()
+    st.V, st.V_d = float(rng.uniform(30.0, 2000.0)), float(rng.uniform(-20.0, 30.0))
+    st.rho, st.l1 = math.exp(float(rng.uniform(-9.0, 0.2))), float(rng.uniform(-0.05, 0.02))
+    st.T = float(rng.choice([0.0, -50.0, rng.uniform(0.0, 5000.0), rng.uniform(0.0, 1e6)]))
+    st.T_d = float(rng.choice([0.0, rng.uniform(-600.0, 100.0), rng.uniform(-1e5, 1e5)]))
+    if rng.random() < 0.1:  # decelerating to a stop within the horizon: V clamped
+        st.V_d = -st.V / float(rng.uniform(1.0, 9.0))
+    st.V_dd = st.l2 = st.T_dd = 0.0
+    st.y, st.y_d = 1000.0, 10.0
+    return st
+
+
+def test_general_envelope_is_the_numpy_path(numpy_path, monkeypatch):
+    rng = np.random.default_rng(13)
+    seen = dict.fromkeys(("clamped", "c <= 0 ahead", "n < 2", "simple form", "stable"), 0)
+    simple = []
+    liouville = K.liouville_omega2
+
+    def noted(b, c, b_dot):
+        om2 = liouville(b, c, b_dot)
+        simple.append(not float(om2.min()) > 0.0)
+        return om2
+
+    monkeypatch.setattr(K, "liouville_omega2", noted)
+    exp_args, pairs = [], []
+    for trial in range(3000):
+        vk = VKS[trial % len(VKS)]
+        grid = forecast.ForecastGrid(float(rng.choice([10.0, 3.0])), int(rng.choice([200, 50, 2])))
+        st = _general_state(rng)
+        rho0 = float(rng.choice([1.5, st.rho * 1.05, math.inf]))
+        n_simple = len(simple)
+        want = forecast.envelope_general(vk, grid, st, rho0)  # numpy (the fixture)
+        seen["clamped"] += forecast._bc_unclamped(vk, grid, st, rho0) is None
+        monkeypatch.setattr(forecast, "_kernel", kernel)
+        got = forecast.envelope_general(vk, grid, st, rho0)
+        monkeypatch.setattr(forecast, "_kernel", None)
+        pairs.append((got, want))
+        exp_args.append(grid.tau * st.l1)
+        finite = int(np.isfinite(want[0]).sum())
+        seen["c <= 0 ahead"] += not math.isnan(want[1])
+        seen["n < 2"] += finite < 2
+        seen["simple form"] += len(simple) > n_simple and simple[-1]
+        seen["stable"] += math.isnan(want[1])
+    assert min(seen.values()) >= 20, seen
+    exact = numpy_exp_is_libm(np.concatenate(exp_args))
+    for g, w in pairs:
+        assert isinstance(g[1], float) and bits_equal(g[1], w[1])
+        if exact:  # this machine (numpy's exp is libm's): bit for bit
+            assert bits_equal(g[0], w[0]), (g, w)
+        else:  # numpy's own SIMD exp (AVX512F)
+            np.testing.assert_allclose(g[0], w[0], rtol=1e-12, atol=1e-12, equal_nan=True)
+
+
+def test_general_kernels_refuse_what_they_cannot_read():
+    b = np.ones(10)
+    with pytest.raises(ValueError, match="2 points"):
+        kernel.wkb_general(b[:1], b[:1], np.empty(1), np.empty(1), np.empty(1), 1.0, 0.5, -0.25)
+    with pytest.raises(ValueError):
+        kernel.wkb_general(b, b[:9], np.empty(10), np.empty(10), np.empty(10), 1.0, 0.5, -0.25)
+    with pytest.raises(TypeError):
+        kernel.wkb_general(b, b, b.astype(np.float32), np.empty(10), np.empty(10), 1.0, 0.5, 0.0)
+    with pytest.raises(ValueError):
+        kernel.bc_rows(b, np.zeros((4, 10)), 0.0, 0.0)
+    with pytest.raises(TypeError):
+        kernel.bc_rows(b, np.zeros((5, 10), order="F"), 0.0, 0.0)

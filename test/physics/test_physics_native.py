@@ -147,6 +147,8 @@ def test_the_kernel_leaks_nothing():
     x = np.empty(200)
     p = (-0.5, -0.3, 0.01, 1.0, 1.0, 1.0, -0.1, 5.0, 0.1, 2.0)
     args = (g.unit, g.tau, g.b_e, g.b_f, g.b_t, x, g.b_q, *p)
+    rows = np.ones((5, 200))
+    b, c = np.full(200, 0.1), np.linspace(2.0, -1.0, 200)  # c <= 0 ahead: the NaN tail too
 
     def rss_kb() -> int:
         return (
@@ -158,6 +160,8 @@ def test_the_kernel_leaks_nothing():
             k.window_fit(xt, 300, 2.9, 0.5, 2)
             k.moment_sums(xt, 10, 250, 2.9, 2.0)
             k.coasting_path(*args)
+            k.bc_rows(g.tau, rows, -0.01, 3.0)
+            k.wkb_general(b, c, x, g.b_e, g.b_f, g.dt, 0.5 / g.dt, -0.25 * g.dt)
             with contextlib.suppress(ValueError):  # the error path releases its buffer too
                 k.moment_sums(xt, 5, 5, 2.9, 2.0)
 
