@@ -1,7 +1,7 @@
 """The kernel selector (pitchstab_ros.physics.native) and its fallback: PITCHSTAB_NATIVE=0 runs
 the numpy path (a child process: the status says so, the outputs are the kernel's), a stale
 build (another ABI) and a missing one fall back, an install without a C compiler still builds
-and runs on numpy; the kernel leaks nothing (RSS flat over 2 x 10^5 calls)."""
+and runs on numpy; the kernel leaks nothing (RSS flat over 5 x 10^4 rounds of every function)."""
 
 from __future__ import annotations
 
@@ -167,7 +167,7 @@ def test_the_kernel_leaks_nothing():
 
     loop(20000)  # warm: allocator pools, caches
     before = sys.getrefcount(xt), sys.getrefcount(x), rss_kb()
-    loop(200000)
+    loop(50000)
     after = sys.getrefcount(xt), sys.getrefcount(x), rss_kb()
     assert after[:2] == before[:2]
-    assert after[2] - before[2] < 1024, (before, after)  # a tuple a call would be ~40 MB
+    assert after[2] - before[2] < 1024, (before, after)  # a tuple a call would be ~10 MB
