@@ -291,6 +291,10 @@ def envelope_constant_acceleration(
     b0, _c0, _e0, lambda0, eta0 = K.constant_acceleration_parameters(vk, V, st.rho, A)
     if lambda0 is None or eta0 is None:
         return None
+    kernel = _kernel
+    if kernel is not None:  # the same in C (below and kernels.coulomb_amplitude_wkb, Eq 29)
+        out = np.empty(tau.shape)
+        return out if kernel.constant_acceleration(tau, out, A / V, lambda0, eta0, b0) else None
     u = np.maximum(1.0 + (A / V) * tau, _U_MIN)
     amp = K.coulomb_amplitude_wkb(eta0, lambda0 * u * u)
     if not np.all(np.isfinite(amp)):

@@ -18,6 +18,8 @@
  *                  where that test fails its _held_where_invalid.
  *   bc_rows        the ufunc tail of forecast._bc_unclamped (b, c along the trajectory from the
  *                  rows of its np.dot, which stays numpy's: BLAS's sums are not replicated).
+ *   constant_acceleration  the arrays of forecast.envelope_constant_acceleration (Eq 29 and
+ *                  kernels.coulomb_amplitude_wkb; pow is libm's, as numpy's on AVX2).
  *   wkb_general    the rest of forecast.envelope_general: the first c <= 0, the Liouville
  *                  Omega^2 by differences, the choice of form, kernels.wkb_log_envelope.
  *
@@ -674,6 +676,67 @@ done:
     return PyLong_FromSsize_t(n);
 }
 
+/* ---------------------------------------------------------------- constant acceleration */
+
+PyDoc_STRVAR(constant_acceleration_doc,
+"constant_acceleration(tau, out, A_over_V, lambda0, eta0, b0) -> bool\n\n"
+"The arrays of forecast.envelope_constant_acceleration into out: u = max(1 + (A/V) tau, 0.05),\n"
+"Eq 29 + ln(A(p)/A(p(0))) with the Coulomb amplitude A = (1 - 2 eta0/p)^(-1/4), p = lambda0 u^2\n"
+"(kernels.coulomb_amplitude_wkb); False (out undefined) where A is not finite somewhere.");
+
+static PyObject *
+constant_acceleration(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer vt, vo;
+    double AV, lambda0, eta0, b0;
+    Py_ssize_t n;
+    int ok = 1;
+    (void)self;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "constant_acceleration takes 6 arguments");
+        return NULL;
+    }
+    if (get_double(args[2], &AV, "A_over_V") < 0 || get_double(args[3], &lambda0, "lambda0") < 0 ||
+        get_double(args[4], &eta0, "eta0") < 0 || get_double(args[5], &b0, "b0") < 0)
+        return NULL;
+    if (get_f64(args[0], &vt, 1, 0, "tau") < 0) return NULL;
+    if (get_f64(args[1], &vo, 1, 1, "out") < 0) {
+        PyBuffer_Release(&vt);
+        return NULL;
+    }
+    n = vt.shape[0];
+    if (vo.shape[0] != n || n < 1) {
+        PyErr_Format(PyExc_ValueError, "constant_acceleration: out has %zd points, tau %zd (>= 1)",
+                     vo.shape[0], n);
+        PyBuffer_Release(&vo);
+        PyBuffer_Release(&vt);
+        return NULL;
+    }
+    {
+        const double *tau = (const double *)vt.buf;
+        double *out = (double *)vo.buf;
+        const double two_eta0 = 2.0 * eta0, quarter_b0 = 0.25 * b0;
+        double amp0 = 0.0;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double u = 1.0 + AV * tau[i], p, q, amp;
+            if (!(u >= 0.05 || isnan(u))) u = 0.05;  /* np.maximum(u, 0.05), V >= 5 % of now */
+            p = lambda0 * u * u;  /* Eq 24, p = lambda0 u^2 */
+            q = 1.0 - two_eta0 / p;  /* §6 */
+            amp = q > 0.0 ? pow(q, -0.25) : NAN;  /* §6, A = (1 - 2 eta0/p)^(-1/4) */
+            if (!isfinite(amp)) {
+                ok = 0;
+                break;
+            }
+            if (i == 0) amp0 = amp;
+            /* Eq 29 x A(p)/A(p0) */
+            out[i] = (-log(u) - (u * u - 1.0) * quarter_b0) + log(amp / amp0);
+        }
+    }
+    PyBuffer_Release(&vo);
+    PyBuffer_Release(&vt);
+    return PyBool_FromLong(ok);
+}
+
 /* ---------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
@@ -683,6 +746,8 @@ static PyMethodDef methods[] = {
      coasting_path_doc},
     {"bc_rows", (PyCFunction)(void (*)(void))bc_rows, METH_FASTCALL, bc_rows_doc},
     {"wkb_general", (PyCFunction)(void (*)(void))wkb_general, METH_FASTCALL, wkb_general_doc},
+    {"constant_acceleration", (PyCFunction)(void (*)(void))constant_acceleration, METH_FASTCALL,
+     constant_acceleration_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -166,14 +166,21 @@ def test_kernels_refuse_what_they_cannot_read():
 # ---------------------------------------------------------------- the coasting envelope
 
 _LIBM = ctypes.CDLL(ctypes.util.find_library("m"))
-_LIBM.exp.restype = _LIBM.log.restype = ctypes.c_double
+_LIBM.exp.restype = _LIBM.log.restype = _LIBM.pow.restype = ctypes.c_double
 _LIBM.exp.argtypes = _LIBM.log.argtypes = [ctypes.c_double]
+_LIBM.pow.argtypes = [ctypes.c_double, ctypes.c_double]
 
 
 def numpy_exp_is_libm(args: np.ndarray) -> bool:
     """Whether numpy's float64 exp is libm's on these arguments (so on machines without
     AVX512F; with it numpy has its own SIMD exp, within 4 ulp)."""
     return bits_equal(np.exp(args), [_LIBM.exp(v) for v in args.tolist()])
+
+
+def numpy_log_is_libm(args: np.ndarray) -> bool:
+    """Whether numpy's float64 log is libm's on these arguments (> 0)."""
+    args = args[args > 0.0]
+    return bits_equal(np.log(args), [_LIBM.log(v) for v in args.tolist()])
 
 
 def _state(rng: np.random.Generator, rho: float) -> State:
@@ -332,3 +339,40 @@ def test_general_kernels_refuse_what_they_cannot_read():
         kernel.bc_rows(b, np.zeros((4, 10)), 0.0, 0.0)
     with pytest.raises(TypeError):
         kernel.bc_rows(b, np.zeros((5, 10), order="F"), 0.0, 0.0)
+
+
+def test_constant_acceleration_envelope_is_the_numpy_path(numpy_path, monkeypatch):
+    rng = np.random.default_rng(14)
+    seen = dict.fromkeys(("Eq 29", "None", "u clamped", "constant speed"), 0)
+    pow_args, pairs = [], []
+    grid = forecast.ForecastGrid(10.0, 200)
+    for trial in range(3000):
+        vk = VKS[trial % len(VKS)]
+        st = _general_state(rng)
+        st.V_d = float(rng.choice([rng.uniform(-150.0, 150.0), rng.uniform(-1e-3, 1e-3)]))
+        want = forecast.envelope_constant_acceleration(vk, grid, st)  # numpy (the fixture)
+        monkeypatch.setattr(forecast, "_kernel", kernel)
+        got = forecast.envelope_constant_acceleration(vk, grid, st)
+        monkeypatch.setattr(forecast, "_kernel", None)
+        pairs.append((got, want))
+        const_speed = abs(st.V_d) * grid.horizon_s < 1e-3 * st.V
+        seen["constant speed"] += const_speed
+        seen["None"] += want is None
+        if want is not None and not const_speed:
+            seen["Eq 29"] += 1
+            seen["u clamped"] += 1.0 + st.V_d / st.V * grid.horizon_s < 0.05
+            _b0, _c0, _e0, lam, eta = K.constant_acceleration_parameters(vk, st.V, st.rho, st.V_d)
+            u = np.maximum(1.0 + (st.V_d / st.V) * grid.tau, 0.05)
+            pow_args.append(1.0 - 2.0 * eta / (lam * u * u))
+    assert min(seen.values()) >= 20, seen
+    args = np.concatenate(pow_args)
+    exact = bits_equal(args**-0.25, [_LIBM.pow(v, -0.25) for v in args.tolist()])
+    exact = exact and numpy_log_is_libm(args)
+    for g, w in pairs:
+        assert (g is None) == (w is None)
+        if w is None:
+            continue
+        if exact:  # this machine (numpy's pow and log are libm's): bit for bit
+            assert bits_equal(g, w), (g, w)
+        else:  # numpy's own SIMD pow/log (AVX512F)
+            np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12, equal_nan=True)
