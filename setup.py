@@ -26,14 +26,15 @@ setup(
         for d in sorted(Path("bags").glob("*/"))
         if d.is_dir()
     ],
-    # The forecast tick's compiled kernels (pitchstab_ros/physics/_native.c). optional: without a
+    # The forecast tick's compiled kernels (pitchstab_ros/physics/_native*.c). optional: without a
     # C compiler or the Python headers the install goes on and the numpy path runs
     # (pitchstab_ros.physics.native says which). -ffp-contract=off: no fused multiply-add, so
     # that the C arithmetic is numpy's, bit for bit.
     ext_modules=[
         Extension(
             "pitchstab_ros.physics._native",
-            ["pitchstab_ros/physics/_native.c"],
+            ["pitchstab_ros/physics/_native.c", "pitchstab_ros/physics/_native_envelopes.c"],
+            depends=["pitchstab_ros/physics/_native.h"],
             optional=True,
             extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"],
         )
