@@ -7,8 +7,8 @@
  * acceleration):
  *   moment_sums    the 7 moment sums of one input's window segment, as the numpy path of
  *                  pitchstab_ros.monitor.filter.window_fits (its moment_sums_numpy: the
- *                  products, then np.add.reduceat, i.e. the first element + numpy's pairwise summation of the
- *                  rest, numpy/_core/src/umath/loops_utils.h.src).
+ *                  products, then np.add.reduceat, i.e. the first element + numpy's
+ *                  pairwise summation of the rest, numpy/_core/src/umath/loops_utils.h.src).
  *   window_fit     one input's whole fit in window_fits: the window (bisect on the stamps, as
  *                  Python's bisect module), those sums and filter._solve (its _cofactors and
  *                  _apply, the same expressions evaluated left to right).
