@@ -77,6 +77,62 @@ get_double(PyObject *obj, double *out, const char *what)
     return 0;
 }
 
+int
+get_doubles(PyObject *const *args, int count, double *out, const char *what)
+{
+    for (int k = 0; k < count; k++) {
+        if (get_double(args[k], &out[k], what) < 0) return -1;
+    }
+    return 0;
+}
+
+int
+check_nargs(Py_ssize_t nargs, Py_ssize_t want, const char *usage)
+{
+    if (nargs == want) return 0;
+    PyErr_Format(PyExc_TypeError, "%s: %zd arguments expected, got %zd", usage, want, nargs);
+    return -1;
+}
+
+int
+get_vectors(PyObject *const *args, int count, int first_writable, const char *const *names,
+            Py_buffer *views, Py_ssize_t min_n)
+{
+    for (int k = 0; k < count; k++) {
+        if (get_f64(args[k], &views[k], 1, k >= first_writable, names[k]) < 0) {
+            release_all(views, k);
+            return -1;
+        }
+        if (views[k].shape[0] != views[0].shape[0] || views[k].shape[0] < min_n) {
+            PyErr_Format(PyExc_ValueError, "%s has %zd points, %s %zd (>= %zd points)", names[k],
+                         views[k].shape[0], names[0], views[0].shape[0], min_n);
+            release_all(views, k + 1);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+void
+release_all(Py_buffer *views, int count)
+{
+    while (count-- > 0) PyBuffer_Release(&views[count]);
+}
+
+/* The 2 x N buffer xt of one input (values, stamps) and its N (TypeError, ValueError if not). */
+static int
+get_xt(PyObject *obj, Py_buffer *view, Py_ssize_t *ncol)
+{
+    if (get_f64(obj, view, 2, 0, "xt") < 0) return -1;
+    *ncol = view->shape[1];
+    if (view->shape[0] != 2) {
+        PyErr_Format(PyExc_ValueError, "xt: 2 x N expected, got %zd x %zd", view->shape[0], *ncol);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
 /* ---------------------------------------------------------------- moment sums */
 
 /* The 7 rows of window_fits at sample i: x, s, s², s³, s⁴, x s, x s² (the same products). */
@@ -141,6 +197,20 @@ pairwise7(const double *x, const double *t, Py_ssize_t i0, Py_ssize_t n, double 
     }
 }
 
+/* np.add.reduceat over samples [lo, hi) (hi > lo) of each row: the first element, then (when
+ * more) += the pairwise sum of the rest. */
+static void
+segment_sums(const double *x, const double *t, Py_ssize_t lo, Py_ssize_t hi, double tk,
+             double invW, double sums[ROWS])
+{
+    double rest[ROWS];
+    rows_at(x, t, lo, tk, invW, sums);
+    if (hi - lo > 1) {
+        pairwise7(x, t, lo + 1, hi - lo - 1, tk, invW, rest);
+        for (int k = 0; k < ROWS; k++) sums[k] += rest[k];
+    }
+}
+
 PyDoc_STRVAR(moment_sums_doc,
 "moment_sums(xt, lo, hi, tk, invW) -> (Σx, Σs, Σs², Σs³, Σs⁴, Σxs, Σxs²)\n\n"
 "Over samples [lo, hi) (hi > lo) of xt (2 x N float64: values, stamps in s), s = (t - tk) invW.");
@@ -150,39 +220,25 @@ moment_sums(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer view;
     Py_ssize_t lo, hi, n;
-    double tk, invW, sums[ROWS], rest[ROWS];
+    double tk, invW, S[ROWS];
     (void)self;
-    if (nargs != 5) {
-        PyErr_SetString(PyExc_TypeError, "moment_sums takes 5 arguments (xt, lo, hi, tk, invW)");
-        return NULL;
-    }
+    if (check_nargs(nargs, 5, "moment_sums(xt, lo, hi, tk, invW)") < 0) return NULL;
     lo = PyLong_AsSsize_t(args[1]);
     if (lo == -1 && PyErr_Occurred()) return NULL;
     hi = PyLong_AsSsize_t(args[2]);
     if (hi == -1 && PyErr_Occurred()) return NULL;
     if (get_double(args[3], &tk, "tk") < 0 || get_double(args[4], &invW, "invW") < 0)
         return NULL;
-    if (get_f64(args[0], &view, 2, 0, "xt") < 0) return NULL;
-    n = view.shape[1];
-    if (view.shape[0] != 2 || lo < 0 || hi > n || hi <= lo) {
-        PyErr_Format(PyExc_ValueError,
-                     "moment_sums: xt must be 2 x N and 0 <= lo < hi <= N (shape %zd x %zd, "
-                     "lo %zd, hi %zd)", view.shape[0], n, lo, hi);
+    if (get_xt(args[0], &view, &n) < 0) return NULL;
+    if (lo < 0 || hi > n || hi <= lo) {
+        PyErr_Format(PyExc_ValueError, "moment_sums: 0 <= lo < hi <= %zd expected (lo %zd, hi %zd)",
+                     n, lo, hi);
         PyBuffer_Release(&view);
         return NULL;
     }
-    {
-        const double *x = (const double *)view.buf, *t = x + n;
-        /* np.add.reduceat: the first element, then (when more) += the pairwise sum of the rest */
-        rows_at(x, t, lo, tk, invW, sums);
-        if (hi - lo > 1) {
-            pairwise7(x, t, lo + 1, hi - lo - 1, tk, invW, rest);
-            for (int k = 0; k < ROWS; k++) sums[k] += rest[k];
-        }
-    }
+    segment_sums((const double *)view.buf, (const double *)view.buf + n, lo, hi, tk, invW, S);
     PyBuffer_Release(&view);
-    return Py_BuildValue("(ddddddd)", sums[0], sums[1], sums[2], sums[3], sums[4], sums[5],
-                         sums[6]);
+    return Py_BuildValue("(ddddddd)", S[0], S[1], S[2], S[3], S[4], S[5], S[6]);
 }
 
 /* ---------------------------------------------------------------- the window fit */
@@ -257,12 +313,10 @@ window_fit(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_buffer view;
     Py_ssize_t count, ncol, lo, hi, n;
     long deg;
-    double tk, W, invW, sums[ROWS], rest[ROWS], res[3];
+    double tk, W, invW, S[ROWS], res[3], span;
+    const double *x, *t;
     (void)self;
-    if (nargs != 5) {
-        PyErr_SetString(PyExc_TypeError, "window_fit takes 5 arguments (xt, count, tk, W, deg)");
-        return NULL;
-    }
+    if (check_nargs(nargs, 5, "window_fit(xt, count, tk, W, deg)") < 0) return NULL;
     count = PyLong_AsSsize_t(args[1]);
     if (count == -1 && PyErr_Occurred()) return NULL;
     if (get_double(args[2], &tk, "tk") < 0 || get_double(args[3], &W, "W") < 0) return NULL;
@@ -272,44 +326,35 @@ window_fit(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_Format(PyExc_ValueError, "window_fit: degree %ld out of range", deg);
         return NULL;
     }
-    if (get_f64(args[0], &view, 2, 0, "xt") < 0) return NULL;
-    ncol = view.shape[1];
-    if (view.shape[0] != 2 || count < 0 || count > ncol || ncol < 1) {
-        PyErr_Format(PyExc_ValueError,
-                     "window_fit: xt must be 2 x N (N >= 1) and 0 <= count <= N (shape %zd x %zd, "
-                     "count %zd)", view.shape[0], ncol, count);
+    if (get_xt(args[0], &view, &ncol) < 0) return NULL;
+    if (count < 0 || count > ncol || ncol < 1) {
+        PyErr_Format(PyExc_ValueError, "window_fit: 0 <= count <= N, N >= 1 (count %zd, N %zd)",
+                     count, ncol);
         PyBuffer_Release(&view);
         return NULL;
     }
-    {
-        const double *x = (const double *)view.buf, *t = x + ncol;
-        invW = 1.0 / W;
-        hi = bisect_right(t, tk, 0, count);
-        lo = bisect_left(t, tk - W, 0, hi);
-        if (hi - lo < deg + 2) {
-            lo = bisect_left(t, tk - 5.0 * W, 0, hi);
-            if (lo < hi - (deg + 2)) lo = hi - (deg + 2);
-            if (lo < 0) lo = 0;
-        }
-        n = hi - lo;
-        if (n == 0) {
-            /* nothing within 5 W: hold the last value (x[hi - 1], Python's index -1 at hi 0) */
-            double held = x[hi > 0 ? hi - 1 : ncol - 1];
-            PyBuffer_Release(&view);
-            return Py_BuildValue("(dddnd)", held, 0.0, 0.0, (Py_ssize_t)1, 0.0);
-        }
-        rows_at(x, t, lo, tk, invW, sums);
-        if (n > 1) {
-            pairwise7(x, t, lo + 1, n - 1, tk, invW, rest);
-            for (int k = 0; k < ROWS; k++) sums[k] += rest[k];
-        }
-        solve(sums, (double)n, deg < n ? deg : (long)(n - 1), invW, res);
-        {
-            double span = t[hi - 1] - t[lo];
-            PyBuffer_Release(&view);
-            return Py_BuildValue("(dddnd)", res[0], res[1], res[2], n, span);
-        }
+    x = (const double *)view.buf;
+    t = x + ncol;
+    invW = 1.0 / W;
+    hi = bisect_right(t, tk, 0, count);
+    lo = bisect_left(t, tk - W, 0, hi);
+    if (hi - lo < deg + 2) {
+        lo = bisect_left(t, tk - 5.0 * W, 0, hi);
+        if (lo < hi - (deg + 2)) lo = hi - (deg + 2);
+        if (lo < 0) lo = 0;
     }
+    n = hi - lo;
+    if (n == 0) {
+        /* nothing within 5 W: hold the last value (x[hi - 1], Python's index -1 at hi 0) */
+        res[0] = x[hi > 0 ? hi - 1 : ncol - 1];
+        PyBuffer_Release(&view);
+        return Py_BuildValue("(dddnd)", res[0], 0.0, 0.0, (Py_ssize_t)1, 0.0);
+    }
+    segment_sums(x, t, lo, hi, tk, invW, S);
+    solve(S, (double)n, deg < n ? deg : (long)(n - 1), invW, res);
+    span = t[hi - 1] - t[lo];
+    PyBuffer_Release(&view);
+    return Py_BuildValue("(dddnd)", res[0], res[1], res[2], n, span);
 }
 
 /* ---------------------------------------------------------------- module */

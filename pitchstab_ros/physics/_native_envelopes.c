@@ -186,40 +186,19 @@ coasting_compute(const double *unit, const double *tau, double *e, double *f, do
 PyObject *
 coasting_path(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    static const char *names[N_ARRAYS] = {"unit", "tau", "e", "f", "t", "x", "q"};
+    static const char *const names[N_ARRAYS] = {"unit", "tau", "e", "f", "t", "x", "q"};
     Py_buffer v[N_ARRAYS];
     double p[P_COUNT];
-    int got = 0, rc = -1;
-    Py_ssize_t n;
+    int rc;
     (void)self;
-    if (nargs != N_ARRAYS + P_COUNT) {
-        PyErr_Format(PyExc_TypeError, "coasting_path takes %d arguments", N_ARRAYS + P_COUNT);
+    if (check_nargs(nargs, N_ARRAYS + P_COUNT, "coasting_path(7 arrays, 10 floats)") < 0 ||
+        get_doubles(args + N_ARRAYS, P_COUNT, p, "coasting_path") < 0 ||
+        get_vectors(args, N_ARRAYS, 2, names, v, 1) < 0)
         return NULL;
-    }
-    for (int k = 0; k < P_COUNT; k++) {
-        if (get_double(args[N_ARRAYS + k], &p[k], "coasting_path scalar") < 0) return NULL;
-    }
-    for (got = 0; got < N_ARRAYS; got++) {
-        if (get_f64(args[got], &v[got], 1, got >= 2, names[got]) < 0) goto done;
-    }
-    n = v[0].shape[0];
-    for (int k = 1; k < N_ARRAYS; k++) {
-        if (v[k].shape[0] != n) {
-            PyErr_Format(PyExc_ValueError, "coasting_path: %s has %zd points, unit %zd", names[k],
-                         v[k].shape[0], n);
-            goto done;
-        }
-    }
-    if (n < 1) {
-        PyErr_SetString(PyExc_ValueError, "coasting_path: no points");
-        goto done;
-    }
     rc = coasting_compute((const double *)v[0].buf, (const double *)v[1].buf, (double *)v[2].buf,
                           (double *)v[3].buf, (double *)v[4].buf, (double *)v[5].buf,
-                          (double *)v[6].buf, n, p);
-done:
-    while (got-- > 0) PyBuffer_Release(&v[got]);
-    if (rc < 0) return NULL;
+                          (double *)v[6].buf, v[0].shape[0], p);
+    release_all(v, N_ARRAYS);
     return PyLong_FromLong(rc);
 }
 
@@ -235,15 +214,12 @@ PyObject *
 bc_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer vt, vr;
-    double l1, kc;
+    double d[2];  /* l1, k */
     Py_ssize_t n;
     (void)self;
-    if (nargs != 4) {
-        PyErr_SetString(PyExc_TypeError, "bc_rows takes 4 arguments (tau, rows, l1, k)");
+    if (check_nargs(nargs, 4, "bc_rows(tau, rows, l1, k)") < 0 ||
+        get_doubles(args + 2, 2, d, "bc_rows") < 0 || get_f64(args[0], &vt, 1, 0, "tau") < 0)
         return NULL;
-    }
-    if (get_double(args[2], &l1, "l1") < 0 || get_double(args[3], &kc, "k") < 0) return NULL;
-    if (get_f64(args[0], &vt, 1, 0, "tau") < 0) return NULL;
     if (get_f64(args[1], &vr, 2, 1, "rows") < 0) {
         PyBuffer_Release(&vt);
         return NULL;
@@ -259,6 +235,7 @@ bc_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     {
         const double *tau = (const double *)vt.buf;
         double *V = (double *)vr.buf, *P = V + n, *Q = P + n, *b = Q + n, *Tm = b + n;
+        const double l1 = d[0], kc = d[1];
         for (Py_ssize_t i = 0; i < n; i++) {
             double E = exp(tau[i] * l1);
             double c;
@@ -332,40 +309,18 @@ wkb_general_compute(const double *b, const double *c, double *out, double *bdot,
 PyObject *
 wkb_general(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    static const char *names[5] = {"b", "c", "out", "work1", "work2"};
+    static const char *const names[5] = {"b", "c", "out", "work1", "work2"};
     Py_buffer v[5];
-    double dt, half, mqdt;
-    Py_ssize_t n = -1, N;
-    int got;
+    double d[3];  /* dt, 0.5/dt, -0.25 dt */
+    Py_ssize_t n;
     (void)self;
-    if (nargs != 8) {
-        PyErr_SetString(PyExc_TypeError, "wkb_general takes 8 arguments");
+    if (check_nargs(nargs, 8, "wkb_general(b, c, out, work1, work2, dt, half, mqdt)") < 0 ||
+        get_doubles(args + 5, 3, d, "wkb_general") < 0 || get_vectors(args, 5, 2, names, v, 2) < 0)
         return NULL;
-    }
-    if (get_double(args[5], &dt, "dt") < 0 || get_double(args[6], &half, "half_over_dt") < 0 ||
-        get_double(args[7], &mqdt, "m_quarter_dt") < 0)
-        return NULL;
-    for (got = 0; got < 5; got++) {
-        if (get_f64(args[got], &v[got], 1, got >= 2, names[got]) < 0) goto done;
-    }
-    N = v[0].shape[0];
-    for (int k = 1; k < 5; k++) {
-        if (v[k].shape[0] != N) {
-            PyErr_Format(PyExc_ValueError, "wkb_general: %s has %zd points, b %zd", names[k],
-                         v[k].shape[0], N);
-            goto done;
-        }
-    }
-    if (N < 2) {
-        PyErr_SetString(PyExc_ValueError, "wkb_general: at least 2 points");
-        goto done;
-    }
     n = wkb_general_compute((const double *)v[0].buf, (const double *)v[1].buf,
-                            (double *)v[2].buf, (double *)v[3].buf, (double *)v[4].buf, N, dt,
-                            half, mqdt);
-done:
-    while (got-- > 0) PyBuffer_Release(&v[got]);
-    if (n < 0) return NULL;
+                            (double *)v[2].buf, (double *)v[3].buf, (double *)v[4].buf,
+                            v[0].shape[0], d[0], d[1], d[2]);
+    release_all(v, 5);
     return PyLong_FromSsize_t(n);
 }
 
@@ -380,35 +335,21 @@ const char constant_acceleration_doc[] = (
 PyObject *
 constant_acceleration(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    Py_buffer vt, vo;
-    double AV, lambda0, eta0, b0;
+    static const char *const names[2] = {"tau", "out"};
+    Py_buffer v[2];
+    double d[4];  /* A/V, lambda0, eta0, b0 */
     Py_ssize_t n;
     int ok = 1;
     (void)self;
-    if (nargs != 6) {
-        PyErr_SetString(PyExc_TypeError, "constant_acceleration takes 6 arguments");
+    if (check_nargs(nargs, 6, "constant_acceleration(tau, out, A_over_V, lambda0, eta0, b0)") < 0 ||
+        get_doubles(args + 2, 4, d, "constant_acceleration") < 0 ||
+        get_vectors(args, 2, 1, names, v, 1) < 0)
         return NULL;
-    }
-    if (get_double(args[2], &AV, "A_over_V") < 0 || get_double(args[3], &lambda0, "lambda0") < 0 ||
-        get_double(args[4], &eta0, "eta0") < 0 || get_double(args[5], &b0, "b0") < 0)
-        return NULL;
-    if (get_f64(args[0], &vt, 1, 0, "tau") < 0) return NULL;
-    if (get_f64(args[1], &vo, 1, 1, "out") < 0) {
-        PyBuffer_Release(&vt);
-        return NULL;
-    }
-    n = vt.shape[0];
-    if (vo.shape[0] != n || n < 1) {
-        PyErr_Format(PyExc_ValueError, "constant_acceleration: out has %zd points, tau %zd (>= 1)",
-                     vo.shape[0], n);
-        PyBuffer_Release(&vo);
-        PyBuffer_Release(&vt);
-        return NULL;
-    }
+    n = v[0].shape[0];
     {
-        const double *tau = (const double *)vt.buf;
-        double *out = (double *)vo.buf;
-        const double two_eta0 = 2.0 * eta0, quarter_b0 = 0.25 * b0;
+        const double *tau = (const double *)v[0].buf;
+        double *out = (double *)v[1].buf;
+        const double AV = d[0], lambda0 = d[1], two_eta0 = 2.0 * d[2], quarter_b0 = 0.25 * d[3];
         double amp0 = 0.0;
         for (Py_ssize_t i = 0; i < n; i++) {
             double u = 1.0 + AV * tau[i], p, q, amp;
@@ -425,7 +366,6 @@ constant_acceleration(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
             out[i] = (-log(u) - (u * u - 1.0) * quarter_b0) + log(amp / amp0);
         }
     }
-    PyBuffer_Release(&vo);
-    PyBuffer_Release(&vt);
+    release_all(v, 2);
     return PyBool_FromLong(ok);
 }

@@ -107,31 +107,22 @@ def test_without_a_compiler_the_install_runs_on_numpy(tmp_path):
         src / "pitchstab_ros",
         ignore=shutil.ignore_patterns("*.so", "__pycache__"),
     )
-    env = {**os.environ, "CC": "false", "LDSHARED": "false"}  # a C compiler that always fails
-    r = subprocess.run(
-        [sys.executable, "setup.py", "build_ext", "--inplace"],
-        check=False,
-        cwd=src,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+
+    def python(*args: str, **env: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [sys.executable, *args], cwd=src, env={**os.environ, **env}, capture_output=True,
+            text=True, check=False, timeout=300,
+        )  # fmt: skip
+
+    r = python("setup.py", "build_ext", "--inplace", CC="false", LDSHARED="false")  # no compiler
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     assert not list((src / "pitchstab_ros" / "physics").glob("_native*.so"))
     probe = (
         "from pitchstab_ros.physics import native; from pitchstab_ros.monitor import forecast;"
         "print(native.status(), native.__file__, forecast._kernel, sep='|')"
     )
-    r = subprocess.run(
-        [sys.executable, "-c", probe],
-        cwd=src,
-        env={**os.environ, "PYTHONPATH": str(src)},
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=120,
-    )
+    r = python("-c", probe, PYTHONPATH=str(src))
+    assert r.returncode == 0, r.stderr[-2000:]
     status, where, kernel = r.stdout.strip().split("|")
     assert status.startswith("false (not built (") and kernel == "None", r.stdout
     assert Path(where).is_relative_to(src)
