@@ -217,7 +217,8 @@ def coasting_path_numpy(
     dtdY = _mul(e, z_kappa, grid.b_f)
     np.exp(dtdY, dtdY)  # × e^κ/(βV sin γ0) below, with the trapezoid's step
     t_of = grid.b_t
-    np.add(grid.b_f_hi, grid.b_f_lo, grid.b_t_hi)  # t_of[0] = 0 (set once)
+    t_of[0] = 0.0  # (every call: a non-finite scale left NaN there)
+    np.add(grid.b_f_hi, grid.b_f_lo, grid.b_t_hi)
     np.add.accumulate(t_of, out=t_of)  # the cumulative trapezoid (np.cumsum costs 3x more)
     z_scale[()] = scale
     _mul(t_of, z_scale, t_of)

@@ -216,6 +216,10 @@ def test_coasting_envelope_is_the_numpy_path(numpy_path, monkeypatch):
         k = K.coasting_constants(vk, rho0, beta, gamma0 or 0.5)[:3]
         if rng.random() < 0.3:  # arbitrary constants: the WKB form fails somewhere (held)
             k = tuple(float(v) for v in rng.normal(0.0, 10.0 ** rng.uniform(-2, 3), 3))
+        if rng.random() < 0.03:  # a non-finite input (never so in the monitor): the same too
+            k = (float(rng.choice([np.nan, np.inf, -np.inf])), *k[1:])
+        if rng.random() < 0.02:
+            st.rho = float(rng.choice([np.nan, np.inf]))
         args = (vk, grid, st, gamma0, beta, rho0, k)
         dY = beta * st.V * math.sin(gamma0) * grid.horizon_s
         want = forecast.envelope_coasting(*args)  # numpy (the fixture)
@@ -304,6 +308,8 @@ def test_general_envelope_is_the_numpy_path(numpy_path, monkeypatch):
         grid = forecast.ForecastGrid(float(rng.choice([10.0, 3.0])), int(rng.choice([200, 50, 2])))
         st = _general_state(rng)
         rho0 = float(rng.choice([1.5, st.rho * 1.05, math.inf]))
+        if rng.random() < 0.03:  # a non-finite state (never so in the monitor): the same too
+            setattr(st, str(rng.choice(["V_d", "l1", "T_d"])), float(rng.choice([np.nan, np.inf])))
         n_simple = len(simple)
         want = forecast.envelope_general(vk, grid, st, rho0)  # numpy (the fixture)
         seen["clamped"] += forecast._bc_unclamped(vk, grid, st, rho0) is None
