@@ -281,7 +281,8 @@ def envelope_constant_acceleration(
     vk: K.VehicleConstants, grid: ForecastGrid, st: State
 ) -> np.ndarray | None:
     """ln of the relative envelope at constant acceleration (Eq 29 × A(p)) or speed (Eq 30);
-    None where those forms do not exist."""
+    None where those forms do not exist. The arrays of Eq 29 × A(p) in the compiled kernel's
+    ``constant_acceleration`` when it is active: the same operations as here."""
     V, A, H = st.V, st.V_d, grid.horizon_s
     tau = grid.tau
     if abs(A) * H < 1e-3 * V:
@@ -307,7 +308,9 @@ def envelope_general(
     vk: K.VehicleConstants, grid: ForecastGrid, st: State, rho0: float
 ) -> tuple[np.ndarray, float]:
     """ln of the relative WKB envelope along the extrapolated trajectory; NaN from where
-    c <= 0, whose time (s, or NaN) is returned too."""
+    c <= 0, whose time (s, or NaN) is returned too. With the compiled kernel
+    (pitchstab_ros.physics.native) all after b(τ), c(τ) is its ``wkb_general``: the same
+    operations as here (the specification)."""
     tau = grid.tau
     full = tau.shape
     bc = _bc_unclamped(vk, grid, st, rho0)
@@ -355,7 +358,8 @@ def _bc_unclamped(
 
     With V = V0 + V̇τ, T = T0 + Ṫτ and ρ = ρ0 E, E = e^{l1 τ}, ρ̇ = l1 ρ, Eq 6 regroups exactly
     as c = E P(τ) − E² Q(τ) + (Ṫ V0 − T0 V̇)/(m V²) with quadratics P, Q, and Eq 5 as
-    b = E B1 ρ0 V + T/(mV): the polynomials in one matrix product with (1, τ, τ²), one exp.
+    b = E B1 ρ0 V + T/(mV): the polynomials in one matrix product with (1, τ, τ²), one exp
+    (the ufuncs after the product in the compiled kernel's ``bc_rows`` when it is active).
     """
     H = grid.horizon_s
     V, Vd, rho, l1 = st.V, st.V_d, st.rho, st.l1
