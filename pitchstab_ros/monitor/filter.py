@@ -110,9 +110,8 @@ def window_fits(channels: Sequence[Channel], tk: float, W: float, deg: int) -> d
     With the compiled kernel (pitchstab_ros.physics.native) its ``window_fit`` does all of
     this per channel, the same operations (this function is its specification)."""
     kernel = _kernel
-    if kernel is not None:  # the same, channel by channel: window, sums and _solve in C
-        fit = kernel.window_fit
-        return {ch.name: fit(ch.xtb, len(ch.ts), tk, W, deg) for ch in channels}
+    if kernel is not None:  # the same in C, channel by channel: window, sums and _solve
+        return kernel.window_fits(channels, tk, W, deg)
     invW = 1.0 / W
     nmin = deg + 2
     fits: dict[str, Fit] = {}

@@ -9,6 +9,7 @@
  *                  pitchstab_ros.monitor.filter.window_fits (its moment_sums_numpy: the
  *                  products, then np.add.reduceat, i.e. the first element + numpy's
  *                  pairwise summation of the rest, numpy/_core/src/umath/loops_utils.h.src).
+ *   window_fits    filter.window_fits: window_fit of each channel (its name, xtb and ts).
  *   window_fit     one input's whole fit in window_fits: the window (bisect on the stamps, as
  *                  Python's bisect module), those sums and filter._solve (its _cofactors and
  *                  _apply, the same expressions evaluated left to right).
@@ -36,7 +37,7 @@
  */
 #include "_native.h"
 
-#define NATIVE_ABI 1
+#define NATIVE_ABI 2
 #define PW_BLOCKSIZE 128
 
 /* ---------------------------------------------------------------- buffers */
@@ -307,26 +308,15 @@ PyDoc_STRVAR(window_fit_doc,
 "One channel of filter.window_fits: xt its 2 x N buffer (values, stamps in s), count its\n"
 "samples (len(ts) <= N), tk the tick (s), W the window (s), deg the degree.");
 
+/* One channel's fit: (x, x', x'', n, span) of its 2 x N buffer xt with count samples. */
 static PyObject *
-window_fit(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+fit_channel(PyObject *xt, Py_ssize_t count, double tk, double W, long deg)
 {
     Py_buffer view;
-    Py_ssize_t count, ncol, lo, hi, n;
-    long deg;
-    double tk, W, invW, S[ROWS], res[3], span;
+    Py_ssize_t ncol, lo, hi, n;
+    double invW, S[ROWS], res[3], span;
     const double *x, *t;
-    (void)self;
-    if (check_nargs(nargs, 5, "window_fit(xt, count, tk, W, deg)") < 0) return NULL;
-    count = PyLong_AsSsize_t(args[1]);
-    if (count == -1 && PyErr_Occurred()) return NULL;
-    if (get_double(args[2], &tk, "tk") < 0 || get_double(args[3], &W, "W") < 0) return NULL;
-    deg = PyLong_AsLong(args[4]);
-    if (deg == -1 && PyErr_Occurred()) return NULL;
-    if (deg < 0 || deg > 1000) {
-        PyErr_Format(PyExc_ValueError, "window_fit: degree %ld out of range", deg);
-        return NULL;
-    }
-    if (get_xt(args[0], &view, &ncol) < 0) return NULL;
+    if (get_xt(xt, &view, &ncol) < 0) return NULL;
     if (count < 0 || count > ncol || ncol < 1) {
         PyErr_Format(PyExc_ValueError, "window_fit: 0 <= count <= N, N >= 1 (count %zd, N %zd)",
                      count, ncol);
@@ -357,11 +347,77 @@ window_fit(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return Py_BuildValue("(dddnd)", res[0], res[1], res[2], n, span);
 }
 
+/* The float tk, W and the degree (0..1000) of args[0..2]. */
+static int
+fit_parameters(PyObject *const *args, double *tk, double *W, long *deg)
+{
+    if (get_double(args[0], tk, "tk") < 0 || get_double(args[1], W, "W") < 0) return -1;
+    *deg = PyLong_AsLong(args[2]);
+    if (*deg == -1 && PyErr_Occurred()) return -1;
+    if (*deg < 0 || *deg > 1000) {
+        PyErr_Format(PyExc_ValueError, "window_fit: degree %ld out of range", *deg);
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *
+window_fit(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_ssize_t count;
+    long deg;
+    double tk, W;
+    (void)self;
+    if (check_nargs(nargs, 5, "window_fit(xt, count, tk, W, deg)") < 0) return NULL;
+    count = PyLong_AsSsize_t(args[1]);
+    if ((count == -1 && PyErr_Occurred()) || fit_parameters(args + 2, &tk, &W, &deg) < 0)
+        return NULL;
+    return fit_channel(args[0], count, tk, W, deg);
+}
+
+PyDoc_STRVAR(window_fits_doc,
+"window_fits(channels, tk, W, deg) -> {name: (x, x', x'', n, span)}\n\n"
+"filter.window_fits: window_fit of every channel (its name, xtb and len(ts)), in their order.");
+
+static PyObject *s_name, *s_xtb, *s_ts;  /* the Channel attributes, interned at import */
+
+static PyObject *
+window_fits(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    PyObject *seq, *fits;
+    long deg;
+    double tk, W;
+    (void)self;
+    if (check_nargs(nargs, 4, "window_fits(channels, tk, W, deg)") < 0 ||
+        fit_parameters(args + 1, &tk, &W, &deg) < 0)
+        return NULL;
+    seq = PySequence_Fast(args[0], "window_fits: channels must be a sequence");
+    if (seq == NULL) return NULL;
+    fits = PyDict_New();
+    for (Py_ssize_t i = 0; fits != NULL && i < PySequence_Fast_GET_SIZE(seq); i++) {
+        PyObject *ch = PySequence_Fast_GET_ITEM(seq, i);
+        PyObject *name = PyObject_GetAttr(ch, s_name), *xtb = NULL, *ts = NULL, *fit = NULL;
+        Py_ssize_t count = -1;
+        if (name != NULL) xtb = PyObject_GetAttr(ch, s_xtb);
+        if (xtb != NULL) ts = PyObject_GetAttr(ch, s_ts);
+        if (ts != NULL) count = PyObject_Length(ts);
+        if (count >= 0) fit = fit_channel(xtb, count, tk, W, deg);
+        if (fit == NULL || PyDict_SetItem(fits, name, fit) < 0) Py_CLEAR(fits);
+        Py_XDECREF(fit);
+        Py_XDECREF(ts);
+        Py_XDECREF(xtb);
+        Py_XDECREF(name);
+    }
+    Py_DECREF(seq);
+    return fits;
+}
+
 /* ---------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
     {"moment_sums", (PyCFunction)(void (*)(void))moment_sums, METH_FASTCALL, moment_sums_doc},
     {"window_fit", (PyCFunction)(void (*)(void))window_fit, METH_FASTCALL, window_fit_doc},
+    {"window_fits", (PyCFunction)(void (*)(void))window_fits, METH_FASTCALL, window_fits_doc},
     {"coasting_path", (PyCFunction)(void (*)(void))coasting_path, METH_FASTCALL,
      coasting_path_doc},
     {"bc_rows", (PyCFunction)(void (*)(void))bc_rows, METH_FASTCALL, bc_rows_doc},
@@ -381,7 +437,12 @@ static struct PyModuleDef module = {
 PyMODINIT_FUNC
 PyInit__native(void)
 {
-    PyObject *m = PyModule_Create(&module);
+    PyObject *m;
+    s_name = PyUnicode_InternFromString("name");
+    s_xtb = PyUnicode_InternFromString("xtb");
+    s_ts = PyUnicode_InternFromString("ts");
+    if (s_name == NULL || s_xtb == NULL || s_ts == NULL) return NULL;
+    m = PyModule_Create(&module);
     if (m == NULL) return NULL;
     if (PyModule_AddIntConstant(m, "ABI", NATIVE_ABI) < 0) {
         Py_DECREF(m);

@@ -17,7 +17,7 @@ from types import ModuleType
 
 __all__ = ["ABI", "ACTIVE", "KERNEL", "REASON", "select", "status"]
 
-ABI = 1  # the _native.c interface this Python side expects (its NATIVE_ABI)
+ABI = 2  # the _native.c interface this Python side expects (its NATIVE_ABI)
 
 
 def select(env: str | None, abi: int = ABI) -> tuple[ModuleType | None, str]:

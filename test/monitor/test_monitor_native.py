@@ -124,11 +124,35 @@ def test_window_fit_is_window_fits_bit_for_bit(numpy_path):
         deg = int(rng.integers(0, 3))
         want = fit_module.window_fits([ch], tk, W, deg)["thrust"]  # the numpy path (the fixture)
         got = kernel.window_fit(ch.xtb, len(ts), tk, W, deg)
+        both = kernel.window_fits([ch], tk, W, deg)["thrust"]
+        assert both[3] == got[3] and bits_equal(both[:3] + both[4:], got[:3] + got[4:])
         assert got[3] == want[3] and type(got[3]) is int, (trial, got, want)
         assert bits_equal(got[:3] + got[4:], want[:3] + want[4:]), (trial, got, want)
         seen["hold" if want[4] == 0.0 and want[3] == 1 else "fit"] += 1
         seen["lower degree"] += deg == 2 and want[3] > 2 and want[2] == 0.0
     assert min(seen.values()) > 10, seen
+
+
+def test_window_fits_of_several_channels_are_the_numpy_paths(numpy_path):
+    rng = np.random.default_rng(15)
+    names = ("velocity", "altitude", "density", "thrust")
+    for trial in range(300):
+        channels = []
+        for name in names[: int(rng.integers(1, 5))]:
+            ch = _channel(rng, int(rng.integers(1, 300)), bad=trial % 5 == 0)
+            ch.name = name
+            channels.append(ch)
+        tk = max(ch.ts[-1] for ch in channels) + float(rng.choice([0.0, 0.05]))
+        W, deg = float(rng.uniform(0.01, 1.0)), int(rng.integers(0, 3))
+        want = fit_module.window_fits(channels, tk, W, deg)
+        got = kernel.window_fits(channels, tk, W, deg)
+        assert list(got) == [ch.name for ch in channels] and got.keys() == want.keys()
+        for name, w in want.items():
+            assert got[name][3] == w[3] and bits_equal(got[name][:3] + got[name][4:], w[:3] + w[4:])
+    with pytest.raises(AttributeError):
+        kernel.window_fits([object()], 1.0, 1.0, 2)  # as the numpy path
+    with pytest.raises(TypeError):
+        kernel.window_fits(None, 1.0, 1.0, 2)
 
 
 def test_kernels_refuse_what_they_cannot_read():

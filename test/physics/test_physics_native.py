@@ -13,6 +13,7 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -139,6 +140,7 @@ def test_the_kernel_leaks_nothing():
     p = (-0.5, -0.3, 0.01, 1.0, 1.0, 1.0, -0.1, 5.0, 0.1, 2.0)
     args = (g.unit, g.tau, g.b_e, g.b_f, g.b_t, x, g.b_q, *p)
     rows = np.ones((5, 200))
+    channels = [SimpleNamespace(name=n, xtb=xt, ts=[0.0] * 300) for n in ("a", "b", "c")]
     b, c = np.full(200, 0.1), np.linspace(2.0, -1.0, 200)  # c <= 0 ahead: the NaN tail too
 
     def rss_kb() -> int:
@@ -149,6 +151,7 @@ def test_the_kernel_leaks_nothing():
     def loop(n: int) -> None:
         for _ in range(n):
             k.window_fit(xt, 300, 2.9, 0.5, 2)
+            k.window_fits(channels, 2.9, 0.5, 2)
             k.moment_sums(xt, 10, 250, 2.9, 2.0)
             k.coasting_path(*args)
             k.bc_rows(g.tau, rows, -0.01, 3.0)
