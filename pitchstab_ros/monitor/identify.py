@@ -19,7 +19,9 @@ Recursive Fourier-transform regression (Morelli, AIAA-99-4043)
     :func:`.identify_fit.difference_gain_of`; the state interpolated linearly between the
     updates), is transformed with the test functions exp(−iκφ) at :data:`KAPPA` multiples κ of
     the vehicle file's pitch phase φ = ∫√c dt (a chirp that follows the file's frequency along
-    the flight), weighted by the window of :func:`.identify_fit.window`: forgetting f^(age in
+    the flight; between updates the cubic that matches φ and √c at both ends,
+    :func:`.identify_fit.arc_phase`, so that the phase and its rate have no kink), weighted by
+    the window of :func:`.identify_fit.window`: forgetting f^(age in
     cycles), f = ``identification.forgetting_factor``, rising smoothly from now and from the
     start of the data. The window is a sum of four exponentials, so the sums are recursive: at
     each update the stored ones are rotated and decayed by the phase since the last update and
@@ -31,9 +33,14 @@ Bounds (coloured residuals; Grauer & Morelli, NASA NTRS 20160007740)
     The sandwich G⁻¹BG⁻¹ of :func:`.identify_fit.fourier_fit`: the transforms' correlation over κ
     (:func:`.identify_fit.correlation_of`) times the equation error's spectrum, or, where
     larger, the residuals' own products over neighbouring κ (Bartlett), averaged over the last
-    updates without q (with q it is steady enough as it is). With q the normal matrix G has
-    the fused α's expected noise power in the stiffness column taken out (errors in the
-    variables; :meth:`Identifier._excitation`).
+    updates without q (with q it is steady enough as it is). Without q the equation error's
+    power is at least that of the α noise through Eq 4: E|v(κ)|² = σ_n² Q |λ(κ)|²/k₁², Q =
+    Σ(k₁w)²Δt² and λ the noise shape (:meth:`Identifier._noise_shape`, k₁ = (hσ/L)ρV² now;
+    the shape scales with k₁ along the memory); the residuals' estimate is floored there (with
+    fewer independent equations than about 2p, in the first cycles, it falls below it by
+    chance; past 4 cycles of the re-entry probe their median ratio is 1.0). With q the normal
+    matrix G has the fused α's expected noise power in the stiffness column taken out (errors
+    in the variables; :meth:`Identifier._excitation`).
 
 Impulses
     A step of q (a pitch kick) is left out of every term (:data:`.identify_block.KICK`); without
@@ -67,6 +74,7 @@ from .identify_block import CROSSOVER, BlockSums
 from .identify_fit import (
     _RAMP_TERMS,
     KAPPA,
+    arc_phase,
     band_excitation,
     correlation_of,
     difference_gain,
@@ -220,6 +228,9 @@ class Identifier(BlockSums):
         self._tick_dt = 0.0  # the last tick interval, s
         self._coef: np.ndarray | None = None
         self._omega = _TWO_PI
+        self._omega_done = _TWO_PI  # the file's √c at the last update, rad/s
+        self._arc = (0.0, 0.0, _TWO_PI, _TWO_PI, _TWO_PI)  # this update's phase arc (arc_phase)
+        self._start_phase = 0.0  # the file's phase at the data's start, rad
         self.latest = NOT_IDENTIFIED
 
     def _forgetting(self) -> None:
@@ -295,9 +306,12 @@ class Identifier(BlockSums):
             self._q_d2 = (self._q_d2[0] * decay, self._q_d2[1] * decay)
             self._cycles = self._cycles * decay + dphi / _TWO_PI
             span = tk - t_prev
+            self._arc = (span, dphi, self._omega_done, self._omega, om)
         else:
             om, span = self._omega, 0.0
+            self._arc = (0.0, 0.0, om, om, om)
         self._tick_t, self._coef, self._phase_done = tk, coef, self._phase
+        self._omega_done = self._omega
         slope = (coef - prev) / span if span > 0.0 else coef * 0.0
         gap = _GAP_CYCLES * _TWO_PI / self._omega
         drop = None
@@ -333,6 +347,9 @@ class Identifier(BlockSums):
                     self._cov = None
                     cleared = True
                 self._start = sig.start
+                self._start_phase = self._phase + float(
+                    arc_phase(np.array([sig.start]), float(self._tick_t), self._arc)[0]
+                )
         return cleared
 
     def _noise_shape(self, vk: K.VehicleConstants, with_q: bool, noise: float) -> np.ndarray:
@@ -377,6 +394,7 @@ class Identifier(BlockSums):
             self._q.S[:] = 0.0
             self._w2[:] = 0.0
             self._start, self._cycles, self._misfit, self._cov = self._tick_t, 0.0, None, None
+            self._start_phase = self._phase
             self._misfit_n = 0
             return True
         self._misfit_n += 1
@@ -450,13 +468,18 @@ class Identifier(BlockSums):
             return base
         phi, y = C[:, :3], C[:, 3]
         lam = self._noise_shape(vk, with_q, noise)
-        lam *= 1.0 / math.sqrt(float(np.vdot(lam, lam).real) / lam.size)
+        rms2 = float(np.vdot(lam, lam).real) / lam.size
+        lam *= 1.0 / math.sqrt(rms2)
+        floor = 0.0
+        k1 = float(self._coef[2]) if self._coef is not None else 0.0
+        if not with_q and k1 > 0.0:  # the α noise's own equation error (module doc)
+            floor = noise * noise * float(_W2_TERMS @ self._w2) * rms2 / (k1 * k1)
         corr, taper, n_real = self._band(cycles)
         gram = None
         if with_q:  # the fused α's noise in the stiffness column (errors in the variables)
             gram = np.zeros((3, 3))
             gram[0, 0] = n_power
-        fit = fourier_fit(phi, y, corr, taper, n_real, gram, lam)
+        fit = fourier_fit(phi, y, corr, taper, n_real, gram, lam, floor)
         if fit is None:
             return base
         theta, cov, _cond = fit

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from .identify_fit import KAPPA, RAMP, difference_gain_of, tustin_low_pass
+from .identify_fit import KAPPA, RAMP, arc_phase, difference_gain_of, tustin_low_pass
 
 __all__ = ["BlockSums", "test_functions"]
 
@@ -72,9 +72,9 @@ class BlockSums:
         the start of the data, 4 × n; the test functions, n × nκ (``E`` when given); the
         phases ψ (rad, n); the weights w (s, n)): the factors of the sums' exponentials
         e^(ψ(β + jγ − iκ))·w (:func:`.identify_fit.window`'s ramp the other way)."""
-        psi = (tt - tk) * om  # phase relative to the tick, rad (<= 0)
+        psi = arc_phase(tt, tk, self._arc)  # the file's phase relative to the tick, rad (<= 0)
         w = 0.5 * span
-        u = (tt - self._start) * (om * RAMP)  # the phase since the start, in ramp units
+        u = (psi + (self._phase - self._start_phase)) * RAMP  # the phase since the start
         if u.size and float(u[0]) < 40.0:
             w = w * (1.0 - np.exp(-np.maximum(u, 0.0))) ** 3
         R = np.exp(np.multiply.outer(self._rates, psi))

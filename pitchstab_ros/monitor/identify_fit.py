@@ -14,6 +14,7 @@ import numpy as np
 __all__ = [
     "KAPPA",
     "RAMP",
+    "arc_phase",
     "band_excitation",
     "correlation_of",
     "difference_gain",
@@ -61,6 +62,7 @@ def fourier_fit(
     n_real: float | None = None,
     noise_gram: np.ndarray | None = None,
     shape: np.ndarray | None = None,
+    noise_floor: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, float] | None:
     """Least squares of the complex equations ``y`` ≈ ``phi`` θ (nκ, nκ × p; θ real) with the
     residual correlation ``corr`` (nκ × nκ; times diag(``shape``) on the left and its conjugate
@@ -68,7 +70,10 @@ def fourier_fit(
     number of the column-scaled normal matrix), or None when singular. ``noise_gram`` (p × p):
     the expected Re(NᴴN) of the noise N in the columns, taken out of the normal matrix (the
     bias-compensated least squares of errors in the variables: a noisy column's own noise
-    power would shrink its coefficient by the noise's share of it).
+    power would shrink its coefficient by the noise's share of it). ``noise_floor``: the least
+    residual power per equation and unit ``shape`` the bound takes (E|v_k|²/|shape_k|² of the
+    noise the equations are known to carry, when the residuals' own, with few degrees of
+    freedom, can fall below it by chance).
 
     For speed the p × p algebra is done on Python floats (3 × 3 unrolled), the sandwich's
     middle Re(ΦᴴCΦ) as Re(ΨᴴCΨ), Ψ = diag(shape)ᴴΦ, and the residuals' Bartlett part ZᵀRZ as
@@ -115,7 +120,7 @@ def fourier_fit(
     if not dof > 0.0:
         return None
     r = v.view(np.float64)  # the real and imaginary parts, interleaved
-    half_s2 = 0.5 * float(r @ r) / dof
+    half_s2 = 0.5 * max(float(r @ r) / dof, noise_floor)
     cov = [[half_s2 * x for x in row] for row in _mm(GB, Ginv)]
     if taper is not None:  # the residuals' own correlation over neighbouring κ (Bartlett)
         Z = np.ascontiguousarray(phi).view(np.float64).reshape(n, p, 2)
@@ -196,6 +201,27 @@ def difference_gain_of(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s2 = np.sinh(0.5 * zs)
     g2 = np.where(small, 1.0, (0.5 * zs) ** 2 / (s2 * s2))
     return g1, g2
+
+
+def arc_phase(
+    tt: np.ndarray, tk: float, arc: tuple[float, float, float, float, float]
+) -> np.ndarray:
+    """The file's phase at the stamps ``tt`` (s) relative to the update at ``tk`` (rad) over
+    the update's ``arc`` = (span s, phase Δφ rad, the file's √c at the last update and now, the
+    mean rate Δφ/span, rad/s): the cubic Hermite interpolant of those ends, so that the phase
+    and its rate run on continuously from update to update (with the mean rate alone the phase
+    has a kink at each update, and the window a kink or a step: white noise leaks through the
+    second difference's 1/h² at each into the band, 1000 times the equation error's noise power
+    in the re-entry probe's first cycles, where √c doubles every 4 s); the mean rate alone when
+    the span is 0 or an end's rate is outside (0, 3) times it (the cubic would not be
+    monotone)."""
+    span, dphi, w0, w1, om = arc
+    if not (span > 0.0 and 0.0 < w0 < 3.0 * om and 0.0 < w1 < 3.0 * om):
+        return (tt - tk) * om
+    x = (tt - tk) / span + 1.0  # 0 at the last update, 1 at tk
+    x2 = x * x
+    x3 = x2 * x
+    return dphi * (3.0 * x2 - 2.0 * x3 - 1.0) + span * (w0 * (x3 - 2.0 * x2 + x) + w1 * (x3 - x2))
 
 
 def tustin_low_pass(

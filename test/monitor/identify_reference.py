@@ -1,7 +1,9 @@
 """The in-flight identification's estimator as it was before it was made faster (pitchstab_ros
 at b11f50f: identify.py's Identifier, identify_fit.py's fourier_fit and difference_gain_of,
-identify_signal.py's SignalSums), kept unchanged as the reference of
-test_identify_fast.py. The constants and the functions that were not changed are imported from
+identify_signal.py's SignalSums), kept as the reference of test_identify_fast.py; changed
+since only where the package's arithmetic changed (marked "after b11f50f": the phase between
+updates by arc_phase, the window's rise from the phase since the start, the noise floor of
+the bound). The constants and the functions that were not changed are imported from
 the package."""
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from pitchstab_ros.monitor.identify_fit import (
     _COND_MAX,
     _RAMP_TERMS,
     KAPPA,
+    arc_phase,
     band_excitation,
     correlation_of,
     tustin_low_pass,
@@ -48,13 +51,15 @@ def fourier_fit(
     taper: np.ndarray | None = None,
     n_real: float | None = None,
     noise_gram: np.ndarray | None = None,
+    noise_floor: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, float] | None:
     """Least squares of the complex equations ``y`` ≈ ``phi`` θ (nκ, nκ × p; θ real) with the
     residual correlation ``corr`` (nκ × nκ): (θ, its covariance (module doc), the condition
     number of the column-scaled normal matrix), or None when singular. ``noise_gram`` (p × p):
     the expected Re(NᴴN) of the noise N in the columns, taken out of the normal matrix (the
     bias-compensated least squares of errors in the variables: a noisy column's own noise
-    power would shrink its coefficient by the noise's share of it)."""
+    power would shrink its coefficient by the noise's share of it). ``noise_floor``: the least
+    residual power per equation the bound takes (added after b11f50f, as in the package)."""
     ph = phi.conj().T
     G = (ph @ phi).real
     if noise_gram is not None:
@@ -78,7 +83,7 @@ def fourier_fit(
     dof = float(np.trace(corr).real) - 0.5 * float(np.trace(GB))
     if not dof > 0.0:
         return None
-    s2 = float(v.real @ v.real + v.imag @ v.imag) / dof
+    s2 = max(float(v.real @ v.real + v.imag @ v.imag) / dof, noise_floor)
     cov = 0.5 * s2 * (GB @ Ginv)
     if taper is not None:  # the residuals' own correlation over neighbouring κ (Bartlett)
         Z = np.empty((2 * y.size, phi.shape[1]))
@@ -190,6 +195,10 @@ class ReferenceIdentifier:
         self._tick_dt = 0.0  # the last tick interval, s
         self._coef: np.ndarray | None = None
         self._omega = _TWO_PI
+        # (after b11f50f, as in the package: the phase between updates by arc_phase)
+        self._omega_done = _TWO_PI  # the file's √c at the last update, rad/s
+        self._arc = (0.0, 0.0, _TWO_PI, _TWO_PI, _TWO_PI)  # this update's phase arc
+        self._start_phase = 0.0  # the file's phase at the data's start, rad
         self.latest = NOT_IDENTIFIED
 
     def _forgetting(self) -> None:
@@ -266,9 +275,12 @@ class ReferenceIdentifier:
             self._q_d2 *= decay
             self._cycles = self._cycles * decay + dphi / _TWO_PI
             span = tk - t_prev
+            self._arc = (span, dphi, self._omega_done, self._omega, om)
         else:
             om, span = self._omega, 0.0
+            self._arc = (0.0, 0.0, om, om, om)
         self._tick_t, self._coef, self._phase_done = tk, coef, self._phase
+        self._omega_done = self._omega
         slope = (coef - prev) / span if span > 0.0 else coef * 0.0
         gap = _GAP_CYCLES * _TWO_PI / self._omega
         drop = None
@@ -298,6 +310,8 @@ class ReferenceIdentifier:
                     self._q.S[:] = 0.0
                     self._cov = None
                 self._start = sig.start
+                psi = arc_phase(np.array([sig.start]), float(self._tick_t), self._arc)
+                self._start_phase = self._phase + float(psi[0])
 
     def _weights(
         self, tt: np.ndarray, span: np.ndarray, tk: float, om: float
@@ -305,9 +319,9 @@ class ReferenceIdentifier:
         """The test functions times the forgetting, the trapezoid weights and the rise of the
         window from the start of the data (:func:`window`'s ramp the other way), n × nκ, and
         the trapezoid weights times that rise (s), n."""
-        psi = (tt - tk) * om  # phase relative to the tick, rad (<= 0)
+        psi = arc_phase(tt, tk, self._arc)  # phase relative to the tick, rad (<= 0)
         w = 0.5 * span
-        u = (tt - self._start) * (om * _RAMP)  # the phase since the start, in ramp units
+        u = (psi + (self._phase - self._start_phase)) * _RAMP  # the phase since the start
         if u.size and float(u[0]) < 40.0:
             w = w * (1.0 - np.exp(-np.maximum(u, 0.0))) ** 3
         # exp(ψ(β_j − iκ)) as exp(−iκψ)·(exp(β_jψ)·w): one complex exponential per κ
@@ -390,7 +404,8 @@ class ReferenceIdentifier:
         XW[7] *= g1
         self._alpha.S += XW
         kw = k1 * w
-        self._w2 += (kw * kw) @ np.exp(np.multiply.outer((tt - tk) * om, self._rates2))
+        psi = arc_phase(tt, tk, self._arc)
+        self._w2 += (kw * kw) @ np.exp(np.multiply.outer(psi, self._rates2))
         d3 = np.diff(A, 3)
         wn = np.exp(self._beta * (T[3:] - tk) * om)
         self._noise += (wn @ (d3 * d3), wn.sum())
@@ -477,6 +492,7 @@ class ReferenceIdentifier:
             self._q.S[:] = 0.0
             self._w2[:] = 0.0
             self._start, self._cycles, self._misfit, self._cov = self._tick_t, 0.0, None, None
+            self._start_phase = self._phase  # (after b11f50f, as in the package)
             self._misfit_n = 0
             return True
         self._misfit_n += 1
@@ -536,13 +552,19 @@ class ReferenceIdentifier:
             phi = np.column_stack((S[1], S[2] + S[9], S[3]))
             y = S[0] + S[7] + S[8]
         lam = self._noise_shape(vk, with_q, noise)
-        lam /= math.sqrt(float(np.mean(lam.real**2 + lam.imag**2)))
+        rms2 = float(np.mean(lam.real**2 + lam.imag**2))
+        lam /= math.sqrt(rms2)
         corr, taper, n_real = self._band(cycles)
         gram = None
         if with_q:  # the fused α's noise in the stiffness column (errors in the variables)
             gram = np.zeros((3, 3))
             gram[0, 0] = n_power
-        fit = fourier_fit(phi, y, lam[:, None] * corr * lam.conj()[None, :], taper, n_real, gram)
+        floor = 0.0  # (after b11f50f, as in the package: the α noise's own equation error)
+        k1 = float(self._coef[2]) if self._coef is not None else 0.0
+        if not with_q and k1 > 0.0:
+            floor = noise * noise * float(_W2_TERMS @ self._w2) * rms2 / (k1 * k1)
+        shaped = lam[:, None] * corr * lam.conj()[None, :]
+        fit = fourier_fit(phi, y, shaped, taper, n_real, gram, floor)
         if fit is None:
             return base
         theta, cov, _cond = fit
