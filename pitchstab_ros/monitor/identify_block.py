@@ -2,8 +2,10 @@
 
 At each update of the estimator the α (and q) samples since the last one are differenced (central
 differences; their gain on the sums' exponentials undone, :func:`.identify_fit.difference_gain_of`),
-multiplied by the equation's factors (linear between the updates) and transformed with the test
-functions times the window, e^(ψ(β + jγ − iκ)), ψ = om (t − t_k), into the sums of
+multiplied by the equation's factors (exponential between the updates,
+:func:`.identify_signal.factor_slopes`) and transformed with the test functions times the
+window, e^(ψ(β + jγ − iκ)), ψ the file's phase relative to the update at t_k
+(:func:`.identify_fit.arc_phase`), into the sums of
 :class:`.identify_signal.SignalSums` (module doc of :mod:`.identify`).
 
 For speed (issue 13's tick budget) the n × nκ × 4 kernel is never formed: the factors times the
@@ -25,6 +27,7 @@ import math
 import numpy as np
 
 from .identify_fit import KAPPA, RAMP, arc_phase, difference_gain_of, tustin_low_pass
+from .identify_signal import factors_along
 
 __all__ = ["BlockSums", "test_functions"]
 
@@ -106,12 +109,14 @@ class BlockSums:
         return got[2], got[3]
 
     def _fused(self, T, A, q, a, om) -> np.ndarray:
-        """α through the complementary filter α̇_f = q − aα_f + ω_c(α − α_f) (the kinematics
-        of Eq 2 with the measured q; ω_c = :data:`CROSSOVER` √c_file) at the stamps ``T`` of
+        """α through the complementary filter α̇_f = q − aα_f + g cos γ/V + ω_c(α − α_f) (the
+        kinematics of Eq 2 with the measured q and gravity's turn of the path, g cos γ/V =
+        :attr:`_gravity` at the tick; ω_c = :data:`CROSSOVER` √c_file) at the stamps ``T`` of
         the α samples ``A``: in the band of the pitch oscillation it is the integrated gyro, the
-        vane's noise reduced by ω_c/ω (module doc of :mod:`.identify`). Gravity's g cos γ/V is
-        left out: it only offsets α_f by a slowly varying trim (the trim moment's column takes
-        it). Tustin's rule prewarped at the file's frequency
+        vane's noise reduced by ω_c/ω (module doc of :mod:`.identify`). Without the gravity
+        term α_f would lag α by (g cos γ/V)/(a + ω_c), which is no constant trim where ω_c
+        grows with the file's √c (×10 over the re-entry probe's first cycle: C_mα 2-3 % off
+        with q, noise-free). Tustin's rule prewarped at the file's frequency
         (:func:`.identify_fit.tustin_low_pass`)."""
         carried = int(T.searchsorted(self._af_t, side="right"))
         old = self._af[self._af.size - carried :] if carried else self._af[:0]
@@ -124,9 +129,9 @@ class BlockSums:
             t0, x0, (q0, a0) = T[carried - 1], float(old[-1]), self._af_in
         else:
             t0, x0, q0, a0 = float(Tn[0]), float(An[0]), float(qn[0]), float(An[0])
-        inp = qn + wc * An
+        inp = qn + (self._gravity + wc * An)
         prev_inp = np.empty_like(inp)
-        prev_inp[0] = q0 + wc * a0
+        prev_inp[0] = q0 + (self._gravity + wc * a0)
         prev_inp[1:] = inp[:-1]
         dt = np.empty_like(Tn)
         dt[0] = Tn[0] - t0
@@ -143,7 +148,7 @@ class BlockSums:
         a = A[2:-1]
         # the factors along the stamps (tick_coefficients' six, then 1) ...
         Kc = np.empty((7, m))
-        np.add(coef[:, None], np.multiply.outer(slope, tt - tk), out=Kc[:6])
+        factors_along(coef, slope, tt - tk, Kc[:6])
         Kc[6] = 1.0
         # ... and the signals they multiply: α̈, α, α̇, 1, α_f (α without q); q̇, q when q's
         # terms go into the same product (the same stamps and weights: q's sums, rows 10, 11)
@@ -276,7 +281,7 @@ class BlockSums:
         X = np.empty((2, tt.size))
         np.subtract(Q[3:], Q[1:-2], out=X[0])
         X[0] /= span  # q̇, Eq 3
-        X[1] = coef[3] + slope[3] * (tt - tk)
+        factors_along(coef[3:4], (slope[0][3:4], slope[1][3:4]), tt - tk, X[1:2])
         X[1] *= Q[2:-1]  # hσρV q
         R, E, _psi, _w = self._kernel(tt, wspan, tk, om, E)
         XW = self._transform(X, R, E)

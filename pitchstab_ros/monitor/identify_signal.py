@@ -16,7 +16,7 @@ from pitchstab_ros.physics import kernels as K  # noqa: N812
 
 from .identify_fit import _RAMP_TERMS, KAPPA
 
-__all__ = ["SignalSums", "ratio_of", "tick_coefficients"]
+__all__ = ["SignalSums", "factor_slopes", "factors_along", "ratio_of", "tick_coefficients"]
 
 
 def ratio_of(vk: K.VehicleConstants) -> float:
@@ -38,6 +38,38 @@ def tick_coefficients(vk: K.VehicleConstants, state: tuple[float, ...]) -> np.nd
     g = hs * rho * V  # the damping derivative's factor in Eq 5
     c_q = ratio_of(vk) * (h * hs * vk.CL_alpha * rho * V * V + hs * T / vk.m) * rho  # Eq 6
     return np.array((a, c0, hs / vk.L * rho * V * V, g, c_q, g * a))
+
+
+def factor_slopes(coef: np.ndarray, prev: np.ndarray, span: float) -> tuple[np.ndarray, np.ndarray]:
+    """(linear slope, 1/s² …, log slope, 1/s) of each factor of :func:`tick_coefficients` from
+    the last update's ``prev`` to this one's ``coef``, ``span`` s apart: a factor of the same
+    sign at both ends goes exponentially (log slope ln(coef/prev)/span, linear slope 0), any
+    other linearly. ρ (and so the factors ρV², ρV) is exponential in time along a descent: the
+    chord of an exponential lies above it by Δ²/8 of its value mid-way (Δ = the log change over
+    the span), which was C_mα 0.8 % low on the slender re-entry (ρ ×1.25 from update to
+    update) and 0.2 % on the probe, noise-free with the true state."""
+    if not span > 0.0:
+        zero = coef * 0.0
+        return zero, zero
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = coef / prev
+    same = ratio > 0.0
+    log = np.log(np.where(same, ratio, 1.0)) / span
+    lin = np.where(same, 0.0, (coef - prev) / span)
+    return lin, log
+
+
+def factors_along(
+    coef: np.ndarray, slope: tuple[np.ndarray, np.ndarray], tau: np.ndarray, out: np.ndarray
+) -> np.ndarray:
+    """The factors at the times ``tau`` (s) from the update (rows of ``coef``, ``slope`` of
+    :func:`factor_slopes`) into ``out`` (len(coef) × len(tau))."""
+    lin, log = slope
+    np.multiply.outer(log, tau, out=out)
+    np.exp(out, out=out)
+    out *= coef[:, None]
+    out += np.multiply.outer(lin, tau)
+    return out
 
 
 class SignalSums:

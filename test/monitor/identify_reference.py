@@ -3,8 +3,8 @@ at b11f50f: identify.py's Identifier, identify_fit.py's fourier_fit and differen
 identify_signal.py's SignalSums), kept as the reference of test_identify_fast.py; changed
 since only where the package's arithmetic changed (marked "after b11f50f": the phase between
 updates by arc_phase, the window's rise from the phase since the start, the noise floor of
-the bound). The constants and the functions that were not changed are imported from
-the package."""
+the bound, the factors exponential between updates, gravity's turn in the fused α). The
+constants and the functions that were not changed are imported from the package."""
 
 from __future__ import annotations
 
@@ -40,7 +40,12 @@ from pitchstab_ros.monitor.identify_fit import (
     tustin_low_pass,
 )
 from pitchstab_ros.monitor.identify_fit import RAMP as _RAMP
-from pitchstab_ros.monitor.identify_signal import ratio_of, tick_coefficients
+from pitchstab_ros.monitor.identify_signal import (
+    factor_slopes,
+    factors_along,
+    ratio_of,
+    tick_coefficients,
+)
 from pitchstab_ros.physics import kernels as K  # noqa: N812
 
 
@@ -197,6 +202,7 @@ class ReferenceIdentifier:
         self._omega = _TWO_PI
         # (after b11f50f, as in the package: the phase between updates by arc_phase)
         self._omega_done = _TWO_PI  # the file's √c at the last update, rad/s
+        self._gravity = 0.0  # g cos γ/V, rad/s
         self._arc = (0.0, 0.0, _TWO_PI, _TWO_PI, _TWO_PI)  # this update's phase arc
         self._start_phase = 0.0  # the file's phase at the data's start, rad
         self.latest = NOT_IDENTIFIED
@@ -242,6 +248,7 @@ class ReferenceIdentifier:
         vk: K.VehicleConstants,
         omega: float,
         q: tuple[np.ndarray, np.ndarray] | None = None,
+        gravity: float = 0.0,
     ) -> Identification:
         """Take the α samples ``t``, ``x`` (s, rad; sorted stamps) up to the tick ``tk`` (s) and
         those of q, ``q`` = (stamps s, rad/s) when measured; ``state`` = (V, V̇, V̈, ρ, l₁, l₂,
@@ -260,6 +267,7 @@ class ReferenceIdentifier:
         if t_prev is not None and self._pending < self._cadence():
             return self.latest  # the estimate is refreshed every quarter cycle (module doc)
         self._pending = 0
+        turn = gravity if math.isfinite(gravity) else self._gravity  # (after b11f50f)
         coef = tick_coefficients(vk, state)
         prev = self._coef if self._coef is not None and t_prev is not None else coef
         if t_prev is not None and tk > t_prev:
@@ -276,12 +284,14 @@ class ReferenceIdentifier:
             self._cycles = self._cycles * decay + dphi / _TWO_PI
             span = tk - t_prev
             self._arc = (span, dphi, self._omega_done, self._omega, om)
+            self._gravity += min(1.0, dphi / (3.0 * _TWO_PI)) * (turn - self._gravity)
         else:
             om, span = self._omega, 0.0
             self._arc = (0.0, 0.0, om, om, om)
+            self._gravity = turn
         self._tick_t, self._coef, self._phase_done = tk, coef, self._phase
         self._omega_done = self._omega
-        slope = (coef - prev) / span if span > 0.0 else coef * 0.0
+        slope = factor_slopes(coef, prev, span)  # (after b11f50f, as in the package)
         gap = _GAP_CYCLES * _TWO_PI / self._omega
         drop = None
         if q is not None:
@@ -354,8 +364,8 @@ class ReferenceIdentifier:
             t0, x0, (q0, a0) = T[carried - 1], float(old[-1]), self._af_in
         else:
             t0, x0, q0, a0 = float(Tn[0]), float(An[0]), float(qn[0]), float(An[0])
-        inp = qn + wc * An
-        prev_inp = np.concatenate(([q0 + wc * a0], inp[:-1]))
+        inp = qn + (self._gravity + wc * An)  # (after b11f50f: gravity's turn, as the package)
+        prev_inp = np.concatenate(([q0 + (self._gravity + wc * a0)], inp[:-1]))
         dt = np.diff(np.concatenate(([t0], Tn)))
         xf = tustin_low_pass(x0, inp, prev_inp, dt, a + wc, om)
         Af = np.concatenate((old, xf))
@@ -378,7 +388,7 @@ class ReferenceIdentifier:
         ad = (A[3:] - A[1:-2]) / span
         add = 2.0 * (s[1:] - s[:-1]) / span
         tt = T[2:-1]
-        Kc = coef[:, None] + np.multiply.outer(slope, tt - tk)  # the factors along the stamps
+        Kc = factors_along(coef, slope, tt - tk, np.empty((6, tt.size)))  # along the stamps
         b0, c0, k1, g, cq, ga = Kc
         X = np.empty((10, a.size))
         # Eq 4 at D = C_mα = 0 is X0 + X7 + X8; the differences' terms apart (their gain in
@@ -437,7 +447,9 @@ class ReferenceIdentifier:
                 d2 = d2[~big[1:-1]]
         wd = np.exp(self._beta * (T[-d2.size :] - tk) * om) if d2.size else d2
         self._q_d2 += (wd @ (d2 * d2), wd.sum())
-        g = coef[3] + slope[3] * (tt - tk)
+        g = factors_along(
+            coef[3:4], (slope[0][3:4], slope[1][3:4]), tt - tk, np.empty((1, tt.size))
+        )[0]
         X = np.empty((2, tt.size))
         X[0] = (Q[3:] - Q[1:-2]) / span  # q̇, Eq 3
         self._h[1] = 0.5 * float(span.mean())

@@ -82,10 +82,10 @@ def test_every_tick_as_before(scenario, with_q, key, factor, seed):
     fast = idf.update
     pairs = []
 
-    def both(t, x, tk, state, vk, omega, q=None):
+    def both(t, x, tk, state, vk, omega, q=None, gravity=0.0):
         ref.forgetting_factor, ref.min_excitation = idf.forgetting_factor, idf.min_excitation
-        got = fast(t, x, tk, state, vk, omega, q)
-        pairs.append((got, ref.update(t.copy(), x.copy(), tk, state, vk, omega, q)))
+        got = fast(t, x, tk, state, vk, omega, q, gravity)
+        pairs.append((got, ref.update(t.copy(), x.copy(), tk, state, vk, omega, q, gravity)))
         return got
 
     idf.update = both
