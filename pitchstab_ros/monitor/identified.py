@@ -27,7 +27,6 @@ import math
 import numpy as np
 
 from pitchstab_ros.physics import kernels as K  # noqa: N812
-from pitchstab_ros.physics.atmosphere import G0
 
 from .estimate import State, coefficients
 from .forecast import LN_ENV_MAX, ForecastGrid, regime_forecast
@@ -155,11 +154,7 @@ class IdentificationTrack:
         idf.min_excitation = cfg.ident_min_excitation  # type: ignore[attr-defined]
         regime, gamma0, rho0, beta, wn = frame
         state = (st.V, st.V_d, st.V_dd, st.rho, st.l1, st.l2, st.T, st.T_d, st.T_dd)
-        turn = 0.0  # g cos γ/V, rad/s (sin γ = ẏ/V): gravity's turn of the path, for the fused α
-        if q is not None and st.V > 0.0:
-            sin_g = min(1.0, abs(st.y_d) / st.V)
-            turn = G0 * math.sqrt(1.0 - sin_g * sin_g) / st.V
-        ident = idf.update(alpha[0], alpha[1], tk, state, vk, wn, q, turn)
+        ident = idf.update(alpha[0], alpha[1], tk, state, vk, wn, q)
         k_sigma = cfg.ident_k_sigma  # type: ignore[attr-defined]
         worst = mismatch_of(ident, vk, st, k_sigma)
         raw = worst is not None

@@ -230,7 +230,6 @@ class Identifier(BlockSums):
         self._coef: np.ndarray | None = None
         self._omega = _TWO_PI
         self._omega_done = _TWO_PI  # the file's √c at the last update, rad/s
-        self._gravity = 0.0  # g cos γ/V at the last update, rad/s
         self._arc = (0.0, 0.0, _TWO_PI, _TWO_PI, _TWO_PI)  # this update's phase arc (arc_phase)
         self._start_phase = 0.0  # the file's phase at the data's start, rad
         self.latest = NOT_IDENTIFIED
@@ -276,14 +275,12 @@ class Identifier(BlockSums):
         vk: K.VehicleConstants,
         omega: float,
         q: tuple[np.ndarray, np.ndarray] | None = None,
-        gravity: float = 0.0,
     ) -> Identification:
         """Take the α samples ``t``, ``x`` (s, rad; sorted stamps) up to the tick ``tk`` (s) and
         those of q, ``q`` = (stamps s, rad/s) when measured; ``state`` = (V, V̇, V̈, ρ, l₁, l₂,
         T, Ṫ, T̈) at ``tk`` (SI, l₁ = d ln ρ/dt, l₂ = ½ d² ln ρ/dt²); ``omega`` the vehicle
-        file's √c now (rad/s; NaN or <= 0: the last one); ``gravity`` = g cos γ/V at ``tk``
-        (rad/s, the path's turn by gravity: the fused α's, :meth:`_fused`). Returns (and keeps
-        in :attr:`latest`) this tick's identification."""
+        file's √c now (rad/s; NaN or <= 0: the last one). Returns (and keeps in :attr:`latest`)
+        this tick's identification."""
         self._forgetting()
         if omega > 0.0 and math.isfinite(omega):
             self._omega = omega
@@ -296,7 +293,6 @@ class Identifier(BlockSums):
         if t_prev is not None and self._pending < self._cadence():
             return self.latest  # the estimate is refreshed every quarter cycle (module doc)
         self._pending = 0
-        turn = gravity if math.isfinite(gravity) else self._gravity
         coef = tick_coefficients(vk, state)
         prev = self._coef if self._coef is not None and t_prev is not None else coef
         if t_prev is not None and tk > t_prev:
@@ -312,15 +308,9 @@ class Identifier(BlockSums):
             self._cycles = self._cycles * decay + dphi / _TWO_PI
             span = tk - t_prev
             self._arc = (span, dphi, self._omega_done, self._omega, om)
-            # g cos γ/V from the filtered ẏ/V is noisy (±25 % from update to update on the
-            # probe's steep end, a step of the fused α's input each time): its running mean
-            # over about 3 pitch cycles (1 cycle: C_mα's z spread 1.27 over the probe's last
-            # 10 s with q, 3 cycles: 1.09, the turn as given 1.30)
-            self._gravity += min(1.0, dphi / (3.0 * _TWO_PI)) * (turn - self._gravity)
         else:
             om, span = self._omega, 0.0
             self._arc = (0.0, 0.0, om, om, om)
-            self._gravity = turn
         self._tick_t, self._coef, self._phase_done = tk, coef, self._phase
         self._omega_done = self._omega
         slope = factor_slopes(coef, prev, span)

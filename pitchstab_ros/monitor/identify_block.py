@@ -109,14 +109,12 @@ class BlockSums:
         return got[2], got[3]
 
     def _fused(self, T, A, q, a, om) -> np.ndarray:
-        """α through the complementary filter α̇_f = q − aα_f + g cos γ/V + ω_c(α − α_f) (the
-        kinematics of Eq 2 with the measured q and gravity's turn of the path, g cos γ/V =
-        :attr:`_gravity` at the tick; ω_c = :data:`CROSSOVER` √c_file) at the stamps ``T`` of
+        """α through the complementary filter α̇_f = q − aα_f + ω_c(α − α_f) (the kinematics
+        of Eq 2 with the measured q; ω_c = :data:`CROSSOVER` √c_file) at the stamps ``T`` of
         the α samples ``A``: in the band of the pitch oscillation it is the integrated gyro, the
-        vane's noise reduced by ω_c/ω (module doc of :mod:`.identify`). Without the gravity
-        term α_f would lag α by (g cos γ/V)/(a + ω_c), which is no constant trim where ω_c
-        grows with the file's √c (×10 over the re-entry probe's first cycle: C_mα 2-3 % off
-        with q, noise-free). Tustin's rule prewarped at the file's frequency
+        vane's noise reduced by ω_c/ω (module doc of :mod:`.identify`). Gravity's g cos γ/V is
+        left out: it only offsets α_f by a slowly varying trim (the trim moment's column takes
+        it). Tustin's rule prewarped at the file's frequency
         (:func:`.identify_fit.tustin_low_pass`)."""
         carried = int(T.searchsorted(self._af_t, side="right"))
         old = self._af[self._af.size - carried :] if carried else self._af[:0]
@@ -129,9 +127,9 @@ class BlockSums:
             t0, x0, (q0, a0) = T[carried - 1], float(old[-1]), self._af_in
         else:
             t0, x0, q0, a0 = float(Tn[0]), float(An[0]), float(qn[0]), float(An[0])
-        inp = qn + (self._gravity + wc * An)
+        inp = qn + wc * An
         prev_inp = np.empty_like(inp)
-        prev_inp[0] = q0 + (self._gravity + wc * a0)
+        prev_inp[0] = q0 + wc * a0
         prev_inp[1:] = inp[:-1]
         dt = np.empty_like(Tn)
         dt[0] = Tn[0] - t0

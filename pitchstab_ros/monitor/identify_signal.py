@@ -51,10 +51,8 @@ def factor_slopes(coef: np.ndarray, prev: np.ndarray, span: float) -> tuple[np.n
     if not span > 0.0:
         zero = coef * 0.0
         return zero, zero
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = coef / prev
-    same = ratio > 0.0
-    log = np.log(np.where(same, ratio, 1.0)) / span
+    same = coef * prev > 0.0  # (not where an end is 0: the ratio would be 0 or infinite)
+    log = np.log(np.where(same, coef, 1.0) / np.where(same, prev, 1.0)) / span
     lin = np.where(same, 0.0, (coef - prev) / span)
     return lin, log
 

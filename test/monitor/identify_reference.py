@@ -3,8 +3,8 @@ at b11f50f: identify.py's Identifier, identify_fit.py's fourier_fit and differen
 identify_signal.py's SignalSums), kept as the reference of test_identify_fast.py; changed
 since only where the package's arithmetic changed (marked "after b11f50f": the phase between
 updates by arc_phase, the window's rise from the phase since the start, the noise floor of
-the bound, the factors exponential between updates, gravity's turn in the fused α). The
-constants and the functions that were not changed are imported from the package."""
+the bound, the factors exponential between updates). The constants and the functions that
+were not changed are imported from the package."""
 
 from __future__ import annotations
 
@@ -202,7 +202,6 @@ class ReferenceIdentifier:
         self._omega = _TWO_PI
         # (after b11f50f, as in the package: the phase between updates by arc_phase)
         self._omega_done = _TWO_PI  # the file's √c at the last update, rad/s
-        self._gravity = 0.0  # g cos γ/V, rad/s
         self._arc = (0.0, 0.0, _TWO_PI, _TWO_PI, _TWO_PI)  # this update's phase arc
         self._start_phase = 0.0  # the file's phase at the data's start, rad
         self.latest = NOT_IDENTIFIED
@@ -248,7 +247,6 @@ class ReferenceIdentifier:
         vk: K.VehicleConstants,
         omega: float,
         q: tuple[np.ndarray, np.ndarray] | None = None,
-        gravity: float = 0.0,
     ) -> Identification:
         """Take the α samples ``t``, ``x`` (s, rad; sorted stamps) up to the tick ``tk`` (s) and
         those of q, ``q`` = (stamps s, rad/s) when measured; ``state`` = (V, V̇, V̈, ρ, l₁, l₂,
@@ -267,7 +265,6 @@ class ReferenceIdentifier:
         if t_prev is not None and self._pending < self._cadence():
             return self.latest  # the estimate is refreshed every quarter cycle (module doc)
         self._pending = 0
-        turn = gravity if math.isfinite(gravity) else self._gravity  # (after b11f50f)
         coef = tick_coefficients(vk, state)
         prev = self._coef if self._coef is not None and t_prev is not None else coef
         if t_prev is not None and tk > t_prev:
@@ -284,11 +281,9 @@ class ReferenceIdentifier:
             self._cycles = self._cycles * decay + dphi / _TWO_PI
             span = tk - t_prev
             self._arc = (span, dphi, self._omega_done, self._omega, om)
-            self._gravity += min(1.0, dphi / (3.0 * _TWO_PI)) * (turn - self._gravity)
         else:
             om, span = self._omega, 0.0
             self._arc = (0.0, 0.0, om, om, om)
-            self._gravity = turn
         self._tick_t, self._coef, self._phase_done = tk, coef, self._phase
         self._omega_done = self._omega
         slope = factor_slopes(coef, prev, span)  # (after b11f50f, as in the package)
@@ -364,8 +359,8 @@ class ReferenceIdentifier:
             t0, x0, (q0, a0) = T[carried - 1], float(old[-1]), self._af_in
         else:
             t0, x0, q0, a0 = float(Tn[0]), float(An[0]), float(qn[0]), float(An[0])
-        inp = qn + (self._gravity + wc * An)  # (after b11f50f: gravity's turn, as the package)
-        prev_inp = np.concatenate(([q0 + (self._gravity + wc * a0)], inp[:-1]))
+        inp = qn + wc * An
+        prev_inp = np.concatenate(([q0 + wc * a0], inp[:-1]))
         dt = np.diff(np.concatenate(([t0], Tn)))
         xf = tustin_low_pass(x0, inp, prev_inp, dt, a + wc, om)
         Af = np.concatenate((old, xf))

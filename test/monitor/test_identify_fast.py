@@ -82,10 +82,10 @@ def test_every_tick_as_before(scenario, with_q, key, factor, seed):
     fast = idf.update
     pairs = []
 
-    def both(t, x, tk, state, vk, omega, q=None, gravity=0.0):
+    def both(t, x, tk, state, vk, omega, q=None):
         ref.forgetting_factor, ref.min_excitation = idf.forgetting_factor, idf.min_excitation
-        got = fast(t, x, tk, state, vk, omega, q, gravity)
-        pairs.append((got, ref.update(t.copy(), x.copy(), tk, state, vk, omega, q, gravity)))
+        got = fast(t, x, tk, state, vk, omega, q)
+        pairs.append((got, ref.update(t.copy(), x.copy(), tk, state, vk, omega, q)))
         return got
 
     idf.update = both
@@ -117,6 +117,17 @@ def test_fourier_fit_as_the_direct_form():
         want = reference_fit(phi, y, lam[:, None] * corr * lam.conj()[None, :], taper, 9.0, gram)
         for a, b in zip(got, want, strict=True):
             np.testing.assert_allclose(a, b, rtol=1e-11, atol=0.0)
+        # the noise floor: below the residuals' power nothing changes, above it the bound
+        # is the floor's (an exact fit: no residual at all, the bound the floor's alone)
+        assert fourier_fit(phi, y, corr, taper, 9.0, gram, lam, 1e-12)[1] == pytest.approx(
+            got[1], rel=1e-12
+        )
+        exact = phi @ got[0]
+        floored = fourier_fit(phi, exact, corr, None, 9.0, gram, lam, 0.25)
+        want = reference_fit(phi, exact, lam[:, None] * corr * lam.conj()[None, :], None, 9.0,
+                             gram, 0.25)  # fmt: skip
+        np.testing.assert_allclose(floored[1], want[1], rtol=1e-11, atol=1e-300)
+        assert np.all(np.diag(floored[1]) > 0.0)
     singular = np.ones((n, 3), dtype=complex)
     assert fourier_fit(singular, y, corr) is None
     assert reference_fit(singular, y, corr) is None

@@ -4,6 +4,7 @@ spread of the estimates over noise realisations, and a simulated flight with kno
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -437,3 +438,62 @@ def test_misfit_jump_is_per_degree_of_freedom_and_waits_for_them():
     assert idf._alpha.S.any()
     assert jumped(10.0 * idf._misfit, 9.0)
     assert not idf._alpha.S.any() and idf._misfit is None and idf._cycles == 0.0
+
+
+def test_arc_phase_runs_on_without_a_kink():
+    """The file's phase between updates (identify_fit.arc_phase) against φ = ∫√c dt of a √c
+    that doubles every 4 s (the re-entry probe's first cycle), integrated by scipy's quad: at
+    each update the phase and its rate from both sides agree (no kink: a kink leaked the α
+    noise's second difference into the band), and between updates the cubic is within 1e-4
+    rad of the true phase where the mean rate alone is 30 times off."""
+    from scipy.integrate import quad
+
+    from pitchstab_ros.monitor.identify_fit import arc_phase
+
+    def omega(t):
+        return 0.5 * 2.0 ** (t / 4.0)
+
+    def phase(t):
+        return quad(omega, 0.0, t, epsabs=1e-13, epsrel=1e-13)[0]
+
+    ticks = np.arange(10.0, 14.01, 0.5)
+    arcs = []
+    for t0, t1 in itertools.pairwise(ticks):
+        dphi = phase(t1) - phase(t0)
+        arcs.append((t1, (t1 - t0, dphi, omega(t0), omega(t1), dphi / (t1 - t0))))
+    h = 1e-6
+    for (t1, arc), (t2, nxt) in itertools.pairwise(arcs):
+        left = arc_phase(np.array([t1 - h, t1]), t1, arc)
+        right = arc_phase(np.array([t1, t1 + h]), t2, nxt) + (phase(t2) - phase(t1))
+        assert abs(left[1]) < 1e-15 and abs(right[0]) < 1e-12
+        assert (left[1] - left[0]) / h == pytest.approx((right[1] - right[0]) / h, rel=1e-5)
+    worst = worst_linear = 0.0
+    for t1, arc in arcs:
+        tt = np.linspace(t1 - arc[0], t1, 41)
+        true = np.array([phase(x) for x in tt]) - phase(t1)
+        worst = max(worst, float(np.abs(arc_phase(tt, t1, arc) - true).max()))
+        worst_linear = max(worst_linear, float(np.abs((tt - t1) * arc[4] - true).max()))
+    assert worst < 1e-4 and worst_linear > 30.0 * worst
+    flat = (0.5, 1.0, 10.0, 2.0, 2.0)  # an end's rate beyond 3 times the mean: linear
+    np.testing.assert_allclose(arc_phase(np.array([0.7, 1.0]), 1.0, flat), [-0.6, 0.0], rtol=1e-15)
+
+
+def test_factors_exponential_between_updates():
+    """identify_signal.factor_slopes / factors_along: a factor of one sign at both updates is
+    the exponential through both (ρ along a descent; the chord was Δ²/8 above it), exactly;
+    one that changes sign (or is 0 at an end) goes linearly."""
+    from pitchstab_ros.monitor.identify_signal import factor_slopes, factors_along
+
+    prev = np.array([2.0, -3.0, 1.0, 0.0, 5.0, -1.0])
+    coef = np.array([2.5, -2.0, -1.0, 1.0, 5.0, -1.5])
+    span = 0.4
+    tau = np.linspace(-span, 0.0, 9)
+    got = factors_along(coef, factor_slopes(coef, prev, span), tau, np.empty((6, tau.size)))
+    x = tau / span + 1.0  # 0 at the last update, 1 now
+    for row in (0, 1, 4, 5):
+        np.testing.assert_allclose(got[row], prev[row] * (coef[row] / prev[row]) ** x, rtol=1e-13)
+    for row in (2, 3):
+        np.testing.assert_allclose(got[row], prev[row] + (coef[row] - prev[row]) * x, atol=1e-15)
+    still = factor_slopes(coef, prev, 0.0)  # the first update: the factors held
+    np.testing.assert_array_equal(factors_along(coef, still, tau, np.empty((6, 9))),
+                                  np.repeat(coef[:, None], 9, axis=1))  # fmt: skip

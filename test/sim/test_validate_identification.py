@@ -135,3 +135,26 @@ def test_table_prints(capsys, tmp_path):
     with pytest.raises(SystemExit) as exc:
         vi.main(["constant_speed", "--cases", "nonsense"])
     assert exc.value.code == 2
+
+
+def test_probe_alpha_only_right_file_seed_19_first_estimate_is_bounded():
+    """reentry_probe, alpha only, right file, seed 19: the one false model_mismatch of 20
+    seeds (C_m_alpha -0.1233 +- 0.0027 against -0.1 at the first identifiable update, t = 20.0
+    s, 73.6 km, 1.01 cycles in the memory: 8.7 bounds from the truth, held 0.9 s). The phase
+    between updates had kinks (and the window's rise steps) where √c grows x10 in the first
+    cycle: the α noise leaked through the second difference into the band (the residual power
+    1000 times the noise's). Now no mismatch, and the first estimate within 3 bounds of the
+    truth."""
+    sc = load_scenario("reentry_probe")
+    traj = sc.simulate()
+    r = vi.fly(sc, traj, CASES["right file"], 19, vi._truth(traj))
+    assert not r.mismatch
+    out, _file = vi.flown(sc, traj, CASES["right file"], 19)
+    I = {k: n for n, k in enumerate(IDENTIFICATION_LABELS)}
+    first = next(
+        a.identification
+        for a in out
+        if a.identification and a.identification[I["identifiable"]] > 0.0
+    )
+    z = (first[I["Cm_alpha"]] - sc.vehicle.Cm_alpha) / first[I["sigma_Cm_alpha"]]
+    assert abs(z) < 3.0 and first[I["sigma_Cm_alpha"]] < 0.01 * abs(sc.vehicle.Cm_alpha)
