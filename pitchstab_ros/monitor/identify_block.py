@@ -279,7 +279,12 @@ class BlockSums:
         X = np.empty((2, tt.size))
         np.subtract(Q[3:], Q[1:-2], out=X[0])
         X[0] /= span  # q̇, Eq 3
-        factors_along(coef[3:4], (slope[0][3:4], slope[1][3:4]), tt - tk, X[1:2])
+        tau = tt - tk  # hσρV along the stamps (identify_signal.factors_along's row 3)
+        np.multiply(tau, float(slope[1][3]), out=X[1])
+        np.exp(X[1], out=X[1])
+        X[1] *= float(coef[3])
+        if slope[0][3] != 0.0:
+            X[1] += float(slope[0][3]) * tau
         X[1] *= Q[2:-1]  # hσρV q
         R, E, _psi, _w = self._kernel(tt, wspan, tk, om, E)
         XW = self._transform(X, R, E)

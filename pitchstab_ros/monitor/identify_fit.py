@@ -216,12 +216,15 @@ def arc_phase(
     the span is 0 or an end's rate is outside (0, 3) times it (the cubic would not be
     monotone)."""
     span, dphi, w0, w1, om = arc
+    tau = tt - tk
     if not (span > 0.0 and 0.0 < w0 < 3.0 * om and 0.0 < w1 < 3.0 * om):
-        return (tt - tk) * om
-    x = (tt - tk) / span + 1.0  # 0 at the last update, 1 at tk
-    x2 = x * x
-    x3 = x2 * x
-    return dphi * (3.0 * x2 - 2.0 * x3 - 1.0) + span * (w0 * (x3 - 2.0 * x2 + x) + w1 * (x3 - x2))
+        return tau * om
+    # ψ(τ) = w1 τ + a τ² + b τ³: ψ(−span) = −Δφ and ψ'(−span) = w0 (the cubic Hermite, Horner)
+    m1 = (w1 * span - dphi) / (span * span)
+    m2 = (w0 - w1) / span
+    b = (m2 + 2.0 * m1) / span
+    a = 3.0 * m1 + m2
+    return tau * (w1 + tau * (a + tau * b))
 
 
 def tustin_low_pass(

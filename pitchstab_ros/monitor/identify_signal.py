@@ -48,13 +48,15 @@ def factor_slopes(coef: np.ndarray, prev: np.ndarray, span: float) -> tuple[np.n
     chord of an exponential lies above it by Δ²/8 of its value mid-way (Δ = the log change over
     the span), which was C_mα 0.8 % low on the slender re-entry (ρ ×1.25 from update to
     update) and 0.2 % on the probe, noise-free with the true state."""
-    if not span > 0.0:
-        zero = coef * 0.0
-        return zero, zero
-    same = coef * prev > 0.0  # (not where an end is 0: the ratio would be 0 or infinite)
-    log = np.log(np.where(same, coef, 1.0) / np.where(same, prev, 1.0)) / span
-    lin = np.where(same, 0.0, (coef - prev) / span)
-    return lin, log
+    lin = [0.0] * coef.size
+    log = [0.0] * coef.size
+    if span > 0.0:  # (on the six floats: faster than numpy on so few)
+        for i, (c, p) in enumerate(zip(coef.tolist(), prev.tolist(), strict=True)):
+            if c * p > 0.0:  # (not where an end is 0: the ratio would be 0 or infinite)
+                log[i] = math.log(c / p) / span
+            else:
+                lin[i] = (c - p) / span
+    return np.array(lin), np.array(log)
 
 
 def factors_along(
@@ -66,7 +68,8 @@ def factors_along(
     np.multiply.outer(log, tau, out=out)
     np.exp(out, out=out)
     out *= coef[:, None]
-    out += np.multiply.outer(lin, tau)
+    if lin.any():
+        out += np.multiply.outer(lin, tau)
     return out
 
 
