@@ -2,8 +2,10 @@
 
 At each update of the estimator the α (and q) samples since the last one are differenced (central
 differences; their gain on the sums' exponentials undone, :func:`.identify_fit.difference_gain_of`),
-multiplied by the equation's factors (linear between the updates) and transformed with the test
-functions times the window, e^(ψ(β + jγ − iκ)), ψ = om (t − t_k), into the sums of
+multiplied by the equation's factors (exponential between the updates,
+:func:`.identify_signal.factor_slopes`) and transformed with the test functions times the
+window, e^(ψ(β + jγ − iκ)), ψ the file's phase relative to the update at t_k
+(:func:`.identify_fit.arc_phase`), into the sums of
 :class:`.identify_signal.SignalSums` (module doc of :mod:`.identify`).
 
 For speed (issue 13's tick budget) the n × nκ × 4 kernel is never formed: the factors times the
@@ -24,7 +26,8 @@ import math
 
 import numpy as np
 
-from .identify_fit import KAPPA, RAMP, difference_gain_of, tustin_low_pass
+from .identify_fit import KAPPA, RAMP, arc_phase, difference_gain_of, tustin_low_pass
+from .identify_signal import factors_along
 
 __all__ = ["BlockSums", "test_functions"]
 
@@ -72,9 +75,9 @@ class BlockSums:
         the start of the data, 4 × n; the test functions, n × nκ (``E`` when given); the
         phases ψ (rad, n); the weights w (s, n)): the factors of the sums' exponentials
         e^(ψ(β + jγ − iκ))·w (:func:`.identify_fit.window`'s ramp the other way)."""
-        psi = (tt - tk) * om  # phase relative to the tick, rad (<= 0)
+        psi = arc_phase(tt, tk, self._arc)  # the file's phase relative to the tick, rad (<= 0)
         w = 0.5 * span
-        u = (tt - self._start) * (om * RAMP)  # the phase since the start, in ramp units
+        u = (psi + (self._phase - self._start_phase)) * RAMP  # the phase since the start
         if u.size and float(u[0]) < 40.0:
             w = w * (1.0 - np.exp(-np.maximum(u, 0.0))) ** 3
         R = np.exp(np.multiply.outer(self._rates, psi))
@@ -143,7 +146,7 @@ class BlockSums:
         a = A[2:-1]
         # the factors along the stamps (tick_coefficients' six, then 1) ...
         Kc = np.empty((7, m))
-        np.add(coef[:, None], np.multiply.outer(slope, tt - tk), out=Kc[:6])
+        factors_along(coef, slope, tt - tk, Kc[:6])
         Kc[6] = 1.0
         # ... and the signals they multiply: α̈, α, α̇, 1, α_f (α without q); q̇, q when q's
         # terms go into the same product (the same stamps and weights: q's sums, rows 10, 11)
@@ -276,7 +279,12 @@ class BlockSums:
         X = np.empty((2, tt.size))
         np.subtract(Q[3:], Q[1:-2], out=X[0])
         X[0] /= span  # q̇, Eq 3
-        X[1] = coef[3] + slope[3] * (tt - tk)
+        tau = tt - tk  # hσρV along the stamps (identify_signal.factors_along's row 3)
+        np.multiply(tau, float(slope[1][3]), out=X[1])
+        np.exp(X[1], out=X[1])
+        X[1] *= float(coef[3])
+        if slope[0][3] != 0.0:
+            X[1] += float(slope[0][3]) * tau
         X[1] *= Q[2:-1]  # hσρV q
         R, E, _psi, _w = self._kernel(tt, wspan, tk, om, E)
         XW = self._transform(X, R, E)
