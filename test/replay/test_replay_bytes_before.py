@@ -2,10 +2,11 @@
 replay path (pitchstab_ros at git revision ecfd0bf, extracted with git archive and run in a
 child process on the same input bags, with the same parameter files and output name).
 
-ecfd0bf is round 6's tree just before the replay path's speed-ups were merged: b11f50f's replay
-path with round 6's identification estimator, whose outputs differ from b11f50f's in the last
-bits (1.3e-8 relative; test/monitor/test_identify_fast.py): so the identification flight below
-compares the replay path alone.
+ecfd0bf is round 6's tree just before the replay path's speed-ups were merged. The in-flight
+identification's estimator is not the replay path and changes on its own (round 7 changed its
+arithmetic on purpose: test/monitor/test_identify_fast.py holds it to its frozen reference), so
+the tree before runs today's estimator (``IDENTIFICATION``: its modules copied over ecfd0bf's):
+the identification flight below compares the replay path alone.
 
 The bags: bench/bench_replay.py's flights (four Float64 inputs and /truth/alpha at 20, 100 and
 200 Hz; at 10 and 50 Hz forecasts; one with /truth/alpha fed as the alpha input, the
@@ -20,6 +21,7 @@ import hashlib
 import importlib.util
 import os
 import pickle
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -31,6 +33,14 @@ from revisions import have_revision, package_at
 from pitchstab_ros.replay import ReplayOptions, replay_bag
 
 REV = "ecfd0bf"
+# The identification estimator's modules (pitchstab_ros/monitor/), today's in the tree before too
+IDENTIFICATION = (
+    "identified.py",
+    "identify.py",
+    "identify_block.py",
+    "identify_fit.py",
+    "identify_signal.py",
+)
 REPO = Path(__file__).resolve().parents[2]
 VEHICLES = REPO / "config" / "vehicles"
 SHIPPED = sorted(p.parent for p in (REPO / "bags").glob("*/metadata.yaml"))
@@ -102,6 +112,10 @@ def _digests(out: Path) -> dict[str, str]:
 @pytest.mark.skipif(not have_revision(REV), reason=f"git history with {REV} not available")
 def test_output_bags_are_the_ones_before_byte_for_byte(tmp_path: Path) -> None:
     old = package_at(REV, tmp_path / "old_tree")
+    for name in IDENTIFICATION:
+        shutil.copyfile(
+            REPO / "pitchstab_ros" / "monitor" / name, old / "pitchstab_ros" / "monitor" / name
+        )
     jobs = _jobs(tmp_path)
     # the same output directory name in two places: the names inside the bag are the same
     outs = {
