@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
 
 from .config import MonitorConfig
 from .types import Level, Regime
@@ -90,8 +89,10 @@ class GrowthDebounce:
         return self.growing
 
 
-class Conditions(NamedTuple):
-    """What the verdict is made from at one tick (SI; NaN where undefined)."""
+@dataclass(slots=True)
+class Conditions:
+    """What the verdict is made from at one tick (SI; NaN where undefined). (Slots: a fifth of
+    a NamedTuple's attribute cost, read some ten times a tick.)"""
 
     regime: Regime
     y: float  # altitude, m
@@ -110,92 +111,153 @@ class Conditions(NamedTuple):
 
 
 @dataclass(frozen=True, slots=True)
-class _Margin:
-    """Where a rule's thresholds are for a test: 1, 0 to set; h, δ to hold (module doc)."""
+class _Thresholds:
+    """Where the rules' thresholds are for a test (module doc): the ``warnings.*`` values to set;
+    moved by the margin (ratios divided by h, the time multiplied, δ added to the damping
+    thresholds) to hold. Computed once per configuration."""
 
-    factor: float  # ratio thresholds divided by it, the time threshold multiplied
-    damping: float  # added to the damping thresholds on zeta_eff
+    error_ratio: float  # the horizon ratio above which ERROR
+    warn_time_s: float  # a critical altitude (or its band) within this: WARN, s
+    growing_damping: float  # ζ_eff below which the growth holds (0 to set: then only `growing`)
+    warn_damping: float  # ζ_eff below which WARN low damping
+    warn_ratio: float  # the horizon ratio above which WARN
+    marginal_damping: float  # ζ_eff below which OK marginal (no margin)
 
 
-_Rule = tuple[Level, str, Callable[[Conditions, MonitorConfig, _Margin], bool]]
+def _thresholds(cfg: MonitorConfig, factor: float, damping: float) -> _Thresholds:
+    """The thresholds of ``cfg`` moved by a margin: ``factor`` 1, ``damping`` 0 to set; h, δ to
+    hold."""
+    return _Thresholds(
+        cfg.error_ratio / factor,
+        cfg.warn_time_s * factor,
+        damping,
+        cfg.warn_damping_ratio + damping,
+        cfg.warn_ratio / factor,
+        cfg.marginal_damping_ratio,
+    )
 
-# The rules in order of precedence (the first that sets gives the level and the reason).
-_RULES: tuple[_Rule, ...] = (
-    (Level.ERROR, "statically_unstable", lambda x, cfg, m: not x.c > 0.0),
-    (
-        Level.ERROR,
-        "envelope_growing",
-        lambda x, cfg, m: x.growing or (m.damping > 0.0 and x.c > 0.0 and x.zeta_eff < m.damping),
-    ),
-    (Level.ERROR, "envelope_forecast_high", lambda x, cfg, m: x.ratio > cfg.error_ratio / m.factor),
-    (
-        Level.WARN,
-        "critical_altitude_ahead",
-        lambda x, cfg, m: (
-            0.0 <= x.t_crit <= cfg.warn_time_s * m.factor
-            or 0.0 <= x.t_band <= cfg.warn_time_s * m.factor
-        ),
-    ),
-    (Level.WARN, "statically_unstable_ahead", lambda x, cfg, m: not math.isnan(x.t_unstable)),
-    (
-        Level.WARN,
-        "low_damping",
-        lambda x, cfg, m: x.zeta_eff < cfg.warn_damping_ratio + m.damping,
-    ),
-    (Level.WARN, "envelope_forecast_rising", lambda x, cfg, m: x.ratio > cfg.warn_ratio / m.factor),
-    (
-        Level.OK,
-        "marginal_damping",
-        lambda x, cfg, m: x.zeta_eff < cfg.marginal_damping_ratio,
-    ),
+
+def _hold_thresholds(cfg: MonitorConfig) -> _Thresholds:
+    h = cfg.hysteresis
+    return _thresholds(cfg, h, (h - 1.0) * cfg.warn_damping_ratio)
+
+
+# The rules in order of precedence (the first that sets gives the level and the reason; their
+# tests in this order in _first); the last, "ok", always sets.
+_RULES: tuple[tuple[Level, str], ...] = (
+    (Level.ERROR, "statically_unstable"),
+    (Level.ERROR, "envelope_growing"),
+    (Level.ERROR, "envelope_forecast_high"),
+    (Level.WARN, "critical_altitude_ahead"),
+    (Level.WARN, "statically_unstable_ahead"),
+    (Level.WARN, "low_damping"),
+    (Level.WARN, "envelope_forecast_rising"),
+    (Level.OK, "marginal_damping"),
+    (Level.OK, "ok"),
 )
-_SET = _Margin(1.0, 0.0)
 
 
-def _message(reason: str, x: Conditions, cfg: MonitorConfig) -> str:
-    """The one sentence of ``reason`` at this tick."""
-    H = cfg.horizon_s
-    if reason == "statically_unstable":
+def _first(x: Conditions, th: _Thresholds) -> int:
+    """The first rule of :data:`_RULES` whose test passes at thresholds ``th`` (its index): the
+    one that sets (``th`` to set), or the most severe that holds (``th`` to hold)."""
+    c, zeta_eff, ratio = x.c, x.zeta_eff, x.ratio
+    if not c > 0.0:
+        return 0  # statically_unstable
+    growth = th.growing_damping
+    if x.growing or (growth > 0.0 and zeta_eff < growth):
+        return 1  # envelope_growing
+    if ratio > th.error_ratio:
+        return 2  # envelope_forecast_high
+    warn_time_s = th.warn_time_s
+    if 0.0 <= x.t_crit <= warn_time_s or 0.0 <= x.t_band <= warn_time_s:
+        return 3  # critical_altitude_ahead
+    if not math.isnan(x.t_unstable):
+        return 4  # statically_unstable_ahead
+    if zeta_eff < th.warn_damping:
+        return 5  # low_damping
+    if ratio > th.warn_ratio:
+        return 6  # envelope_forecast_rising
+    if zeta_eff < th.marginal_damping:
+        return 7  # marginal_damping
+    return 8  # ok
+
+
+def _first_set(x: Conditions, cfg: MonitorConfig, th: _Thresholds) -> Verdict:
+    """The first rule that sets at thresholds ``th``, with its message."""
+    level, reason = _RULES[_first(x, th)]
+    return level, reason, _MESSAGES[reason](x, cfg)
+
+
+def _unstable(x: Conditions, cfg: MonitorConfig) -> str:
+    return (
+        f"Statically unstable: c = {x.c:.3g} 1/s^2 <= 0, the angle of attack diverges "
+        "without oscillating."
+    )
+
+
+def _growing(x: Conditions, cfg: MonitorConfig) -> str:
+    where = ""
+    if x.regime is Regime.COASTING_DESCENT and math.isfinite(x.y_crit) and x.y < x.y_crit:
+        where = f", below the critical altitude {x.y_crit:.0f} m"
+    return (
+        f"Pitch oscillation growing{where}: envelope rate {x.r:.3g} 1/s, effective damping "
+        f"ratio {x.zeta_eff:.3f}."
+    )
+
+
+def _forecast_ratio(x: Conditions, cfg: MonitorConfig) -> str:
+    return f"Pitch oscillation predicted to grow {x.ratio:.1f} times within {cfg.horizon_s:.0f} s."
+
+
+def _critical_altitude(x: Conditions, cfg: MonitorConfig) -> str:
+    ascent = x.regime is Regime.COASTING_ASCENT
+    rate = "climb" if ascent else "sink"
+    if ascent:
+        then = "above it the pitch oscillation stops and the vehicle may tumble."
+    else:
+        then = "below it the pitch oscillation grows."
+    if math.isnan(x.t_band) and math.isnan(x.y_high):
         return (
-            f"Statically unstable: c = {x.c:.3g} 1/s^2 <= 0, the angle of attack diverges "
-            "without oscillating."
+            f"Critical altitude {x.y_crit:.0f} m in {x.t_crit:.0f} s at the present {rate} "
+            f"rate: {then}"
         )
-    if reason == "envelope_growing":
-        where = ""
-        if x.regime is Regime.COASTING_DESCENT and math.isfinite(x.y_crit) and x.y < x.y_crit:
-            where = f", below the critical altitude {x.y_crit:.0f} m"
-        return (
-            f"Pitch oscillation growing{where}: envelope rate {x.r:.3g} 1/s, effective damping "
-            f"ratio {x.zeta_eff:.3f}."
-        )
-    if reason in ("envelope_forecast_high", "envelope_forecast_rising"):
-        return f"Pitch oscillation predicted to grow {x.ratio:.1f} times within {H:.0f} s."
-    if reason == "critical_altitude_ahead":
-        ascent = x.regime is Regime.COASTING_ASCENT
-        rate = "climb" if ascent else "sink"
-        if ascent:
-            then = "above it the pitch oscillation stops and the vehicle may tumble."
-        else:
-            then = "below it the pitch oscillation grows."
-        if math.isnan(x.t_band) and math.isnan(x.y_high):
-            return (
-                f"Critical altitude {x.y_crit:.0f} m in {x.t_crit:.0f} s at the present {rate} "
-                f"rate: {then}"
-            )
-        return _band_message(x, rate, then)
-    if reason == "statically_unstable_ahead":
-        return (
-            f"Static stability lost within {x.t_unstable:.1f} s on the present trajectory "
-            "(c turns negative)."
-        )
-    if reason == "low_damping":
-        return (
-            f"Pitch damping low: effective damping ratio {x.zeta_eff:.3f} (below "
-            f"{cfg.warn_damping_ratio:g})."
-        )
-    if reason == "marginal_damping":
-        return f"Pitch oscillation damped but marginal: effective damping ratio {x.zeta_eff:.3f}."
+    return _band_message(x, rate, then)
+
+
+def _unstable_ahead(x: Conditions, cfg: MonitorConfig) -> str:
+    return (
+        f"Static stability lost within {x.t_unstable:.1f} s on the present trajectory "
+        "(c turns negative)."
+    )
+
+
+def _low_damping(x: Conditions, cfg: MonitorConfig) -> str:
+    return (
+        f"Pitch damping low: effective damping ratio {x.zeta_eff:.3f} (below "
+        f"{cfg.warn_damping_ratio:g})."
+    )
+
+
+def _marginal(x: Conditions, cfg: MonitorConfig) -> str:
+    return f"Pitch oscillation damped but marginal: effective damping ratio {x.zeta_eff:.3f}."
+
+
+def _damped(x: Conditions, cfg: MonitorConfig) -> str:
     return f"Pitch oscillation damped: effective damping ratio {x.zeta_eff:.3f}."
+
+
+# The one sentence of each reason at a tick
+_MESSAGES: dict[str, Callable[[Conditions, MonitorConfig], str]] = {
+    "statically_unstable": _unstable,
+    "envelope_growing": _growing,
+    "envelope_forecast_high": _forecast_ratio,
+    "critical_altitude_ahead": _critical_altitude,
+    "statically_unstable_ahead": _unstable_ahead,
+    "low_damping": _low_damping,
+    "envelope_forecast_rising": _forecast_ratio,
+    "marginal_damping": _marginal,
+    "ok": _damped,
+}
 
 
 def _alt(y: float) -> str:
@@ -224,68 +286,60 @@ def _band_message(x: Conditions, rate: str, then: str) -> str:
 
 def verdict(cfg: MonitorConfig, x: Conditions) -> Verdict:
     """The most severe rule that sets at this tick (no hysteresis; the order of the module doc)."""
-    for level, reason, test in _RULES:
-        if test(x, cfg, _SET):
-            return level, reason, _message(reason, x, cfg)
-    return Level.OK, "ok", _message("ok", x, cfg)
+    return _first_set(x, cfg, _thresholds(cfg, 1.0, 0.0))
 
 
 class LevelHold:
     """The hysteresis of the level (module doc): raises at once, comes down after ``hold_s``
     of ticks on which no rule of the shown level or above held (with its margin)."""
 
-    __slots__ = ("clear_since", "shown")
+    __slots__ = ("_cfg", "_hold", "_notes", "_set", "clear_since", "shown")
 
     def __init__(self) -> None:
         self.shown: Verdict | None = None  # the level shown, with its last setting verdict
         self.clear_since: float | None = None  # first tick of the present clear run, s
+        self._cfg: MonitorConfig | None = None  # the configuration of the thresholds below
 
     def clear(self) -> None:
         """Forget the held level (a tick that was not assessed)."""
         self.shown = None
         self.clear_since = None
 
+    def _configure(self, cfg: MonitorConfig) -> None:
+        """The thresholds to set and to hold, and the note of a held level, of ``cfg``."""
+        self._cfg = cfg
+        self._set = _thresholds(cfg, 1.0, 0.0)
+        self._hold = _hold_thresholds(cfg)
+        self._notes = {
+            lv: f" Held at {lv.name} until its cause has been clear by its margin for "
+            f"warnings.hold_s = {cfg.hold_s:g} s."
+            for lv in Level
+        }
+
     def update(self, tk: float, cfg: MonitorConfig, x: Conditions) -> tuple[Level, str, str, bool]:
         """The verdict shown at tick ``tk`` (s), and whether it is held above this tick's own."""
-        now = verdict(cfg, x)
+        if cfg is not self._cfg:
+            self._configure(cfg)
+        now = _first_set(x, cfg, self._set)
         hold_s = cfg.hold_s
         shown = self.shown
         if hold_s <= 0.0 or shown is None or now[0] >= shown[0]:
             self.shown = now
             self.clear_since = None
             return (*now, False)
-        h = cfg.hysteresis
-        margin = _Margin(h, (h - 1.0) * cfg.warn_damping_ratio)
-        holding = [lv for lv, _r, test in _RULES if lv > now[0] and test(x, cfg, margin)]
-        if holding and max(holding) >= shown[0]:
+        # The most severe rule that holds: its level, if above this tick's own (else none holds
+        # above it), and its reason and message if the level steps down to it.
+        holding, reason = _RULES[_first(x, self._hold)]
+        if holding > now[0] and holding >= shown[0]:
             self.clear_since = None
         elif self.clear_since is None:
             self.clear_since = tk
         if self.clear_since is not None and tk - self.clear_since >= hold_s - 1e-9:
             # Step down to the most severe level that still holds (or sets); its hold starts.
             self.clear_since = None
-            below = max(holding, default=now[0])
-            if below <= now[0]:
+            if holding <= now[0]:
                 self.shown = now
                 return (*now, False)
-            self.shown = (below, *self._last_of(below, x, cfg, margin))
+            self.shown = (holding, reason, _MESSAGES[reason](x, cfg))
         level, reason, message = self.shown
-        return (
-            level,
-            reason,
-            (
-                f"{message} Held at {level.name} until its cause has been clear by its margin for "
-                f"warnings.hold_s = {hold_s:g} s."
-            ),
-            True,
-        )
-
-    @staticmethod
-    def _last_of(
-        level: Level, x: Conditions, cfg: MonitorConfig, margin: _Margin
-    ) -> tuple[str, str]:
-        """Reason and message of the first rule of ``level`` that holds."""
-        for lv, reason, test in _RULES:
-            if lv == level and test(x, cfg, margin):
-                return reason, _message(reason, x, cfg)
-        raise AssertionError(level)  # pragma: no cover - called only for a level that holds
+        return level, reason, message + self._notes[level], True
