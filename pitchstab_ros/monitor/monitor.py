@@ -69,18 +69,17 @@ _LAST_T = attrgetter("last_t")
 _EMPTY = np.empty(0)
 _EMPTY.flags.writeable = False
 
-_ASSESSMENT_DEFAULTS: dict[str, object] = {
-    f.name: f.default
-    for f in dataclasses.fields(Assessment)
-    if f.default is not dataclasses.MISSING
+_FIELDS = dataclasses.fields(Assessment)
+# The identification's fields, the last ones: their defaults, or identified.py's values
+_IDENTIFICATION_DEFAULTS: dict[str, object] = {
+    f.name: f.default for f in _FIELDS[[f.name for f in _FIELDS].index("identified") :]
 }
 
 
 def _assessment(values: dict[str, object]) -> Assessment:
     """Build an :class:`Assessment` without the frozen dataclass's per-field ``__setattr__``
-    (6 µs of a 100 µs tick): ``values`` (a new dict: every field without a default (t, level,
-    reason, message) and the envelope arrays must be in it, after the defaults) becomes its
-    ``__dict__``."""
+    (6 µs of a 100 µs tick): ``values`` (a new dict of every field, in the order of the
+    dataclass) becomes its ``__dict__``."""
     a = object.__new__(Assessment)
     object.__setattr__(a, "__dict__", values)
     return a
@@ -529,8 +528,6 @@ class Monitor:
             )
         return _assessment(
             {
-                **_ASSESSMENT_DEFAULTS,
-                **extra,
                 "t": tk,
                 "level": level,
                 "reason": reason,
@@ -573,6 +570,8 @@ class Monitor:
                 "critical_altitude_low_m": band[0],
                 "critical_altitude_high_m": band[1],
                 "time_to_critical_low_s": band[2],
+                **_IDENTIFICATION_DEFAULTS,
+                **extra,
             }
         )
 
