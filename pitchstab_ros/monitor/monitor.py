@@ -65,6 +65,7 @@ __all__ = [
 
 _INF = math.inf
 _NAN = math.nan
+_STALE = Level.STALE  # (a module constant: an enum member's lookup costs 0.05 µs)
 _LAST_T = attrgetter("last_t")
 _EMPTY = np.empty(0)
 _EMPTY.flags.writeable = False
@@ -379,8 +380,15 @@ class Monitor:
     def _tick(self, tk: float) -> Assessment:
         stale = []
         for ch in self._req_ch:
-            i = bisect_right(ch.ts, tk)
-            age = _INF if i == 0 else tk - ch.ts[i - 1]
+            ts = ch.ts
+            # the last stamp <= tk: nearly always the last or the one before (else bisection)
+            if ts and ts[-1] <= tk:
+                age = tk - ts[-1]
+            elif len(ts) > 1 and ts[-2] <= tk:
+                age = tk - ts[-2]
+            else:
+                i = bisect_right(ts, tk)
+                age = _INF if i == 0 else tk - ts[i - 1]
             if age > self._stale:
                 stale.append((ch.name, age))
         if stale:
@@ -397,7 +405,7 @@ class Monitor:
                     f"Internal error of the monitor ({type(exc).__name__}: {exc}); "
                     "pitch stability not assessed.",
                 )
-        if a.level is Level.STALE:
+        if a.level is _STALE:
             self._hold.clear()  # not assessed: the held level is forgotten
         self.latest = a
         return a
@@ -471,15 +479,20 @@ class Monitor:
         and the time c turns <= 0 (s, NaN) of this tick's regime."""
         return regime_forecast(regime, self._vk, self._grid, st, c, gamma0, rho0, beta)
 
+    def _flight_path_angle(self, tk: float, st: State) -> float:
+        """γ0 (rad): ``flight.flight_path_angle`` when fixed, else asin of the low-passed ẏ/V."""
+        cfg = self.config
+        if cfg.flight_path_angle is not None:
+            return cfg.flight_path_angle
+        q = st.y_d / st.V  # clamped to [-1, 1] as max(-1.0, min(1.0, q)), without the calls
+        q = q if q < 1.0 else 1.0
+        return math.asin(self._gamma.update(tk, q if q > -1.0 else -1.0, cfg.gamma_filter_s))
+
     def _assess_state(self, tk: float, st: State) -> Assessment:
         cfg = self.config
         vk = self._vk
         b, c, c_dot = coefficients(vk, st, self._h)
-        if cfg.flight_path_angle is not None:
-            gamma0 = cfg.flight_path_angle
-        else:
-            sin_now = max(-1.0, min(1.0, st.y_d / st.V))
-            gamma0 = math.asin(self._gamma.update(tk, sin_now, cfg.gamma_filter_s))
+        gamma0 = self._flight_path_angle(tk, st)
         rho0, beta = self._atmos.update(st.y, st.rho, cfg)
         regime = self._regime.update(cfg, vk, st, gamma0)
         sonin = K.sonin_indicator(b, c, c_dot)
