@@ -52,6 +52,8 @@ _STD_GRID_M = 5.0  # spacing of the standard-atmosphere table, m
 _SCALE_HEIGHT_BOUNDS = (1000.0, 1.0e5)  # m, a plausible fitted 1/beta
 _V_FLOOR = 0.01  # m/s: the linear theory needs a moving vehicle
 _LN_MAX = math.log(np.finfo(float).max)  # exp() of more overflows
+# ndarray.max, .min, .sum of a 1-D array without their Python wrappers (the same reductions)
+_max, _min, _sum = np.maximum.reduce, np.minimum.reduce, np.add.reduce
 
 
 class State:
@@ -70,7 +72,7 @@ def out_of_bounds(st: State) -> str | None:
     A local polynomial extrapolated from sparse or erratic stamps can leave the range its
     samples were in; such a state is not assessed.
     """
-    (_, vlo, vhi, _), (_, rlo, rhi, _), (_, ylo, yhi, _), (_, tlo, thi, _) = _STATE_BOUNDS
+    vlo, vhi, rlo, rhi, ylo, yhi, tlo, thi = _STATE_LIMITS
     if vlo <= st.V <= vhi and rlo <= st.rho <= rhi and ylo <= st.y <= yhi and tlo <= st.T <= thi:
         return None  # the common case, in one test
     for (what, lo, hi, unit), v in zip(_STATE_BOUNDS, (st.V, st.rho, st.y, st.T), strict=True):
@@ -86,6 +88,7 @@ _STATE_BOUNDS = (
     ("altitude", 1.5 * BOUNDS["altitude"][0], 1.5 * BOUNDS["altitude"][1], "m"),
     ("thrust", 1.5 * BOUNDS["thrust"][0], 1.5 * BOUNDS["thrust"][1], "N"),
 )
+_STATE_LIMITS = tuple(x for _what, lo, hi, _unit in _STATE_BOUNDS for x in (lo, hi))
 
 
 def standard_table() -> tuple[np.ndarray, np.ndarray]:
@@ -266,14 +269,14 @@ def fit_beta(
     slope = lm = ym = math.nan
     for _ in range(max_iter):
         n = yi.size
-        if n < 3 or float(yi.max()) - float(yi.min()) < min_span:
+        if n < 3 or float(_max(yi)) - float(_min(yi)) < min_span:
             return None
-        ym = float(yi.sum()) / n
-        lm = float(li.sum()) / n
+        ym = float(_sum(yi)) / n
+        lm = float(_sum(li)) / n
         dy = yi - ym
         slope = float(np.dot(dy, li - lm)) / float(np.dot(dy, dy))
         resid = ln_rho - (lm + slope * (y - ym))
-        if inl is None and float(resid.max()) - float(resid.min()) <= floor:
+        if inl is None and float(_max(resid)) - float(_min(resid)) <= floor:
             break  # every residual is within floor of the median: all are inliers
         ri = resid if inl is None else resid[inl]
         med = median(ri)
