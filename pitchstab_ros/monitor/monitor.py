@@ -65,22 +65,22 @@ __all__ = [
 
 _INF = math.inf
 _NAN = math.nan
+_STALE = Level.STALE  # (a module constant: an enum member's lookup costs 0.05 µs)
 _LAST_T = attrgetter("last_t")
 _EMPTY = np.empty(0)
 _EMPTY.flags.writeable = False
 
-_ASSESSMENT_DEFAULTS: dict[str, object] = {
-    f.name: f.default
-    for f in dataclasses.fields(Assessment)
-    if f.default is not dataclasses.MISSING
+_FIELDS = dataclasses.fields(Assessment)
+# The identification's fields, the last ones: their defaults, or identified.py's values
+_IDENTIFICATION_DEFAULTS: dict[str, object] = {
+    f.name: f.default for f in _FIELDS[[f.name for f in _FIELDS].index("identified") :]
 }
 
 
 def _assessment(values: dict[str, object]) -> Assessment:
     """Build an :class:`Assessment` without the frozen dataclass's per-field ``__setattr__``
-    (6 µs of a 100 µs tick): ``values`` (a new dict: every field without a default (t, level,
-    reason, message) and the envelope arrays must be in it, after the defaults) becomes its
-    ``__dict__``."""
+    (6 µs of a 100 µs tick): ``values`` (a new dict of every field, in the order of the
+    dataclass) becomes its ``__dict__``."""
     a = object.__new__(Assessment)
     object.__setattr__(a, "__dict__", values)
     return a
@@ -380,8 +380,15 @@ class Monitor:
     def _tick(self, tk: float) -> Assessment:
         stale = []
         for ch in self._req_ch:
-            i = bisect_right(ch.ts, tk)
-            age = _INF if i == 0 else tk - ch.ts[i - 1]
+            ts = ch.ts
+            # the last stamp <= tk: nearly always the last or the one before (else bisection)
+            if ts and ts[-1] <= tk:
+                age = tk - ts[-1]
+            elif len(ts) > 1 and ts[-2] <= tk:
+                age = tk - ts[-2]
+            else:
+                i = bisect_right(ts, tk)
+                age = _INF if i == 0 else tk - ts[i - 1]
             if age > self._stale:
                 stale.append((ch.name, age))
         if stale:
@@ -398,7 +405,7 @@ class Monitor:
                     f"Internal error of the monitor ({type(exc).__name__}: {exc}); "
                     "pitch stability not assessed.",
                 )
-        if a.level is Level.STALE:
+        if a.level is _STALE:
             self._hold.clear()  # not assessed: the held level is forgotten
         self.latest = a
         return a
@@ -472,15 +479,20 @@ class Monitor:
         and the time c turns <= 0 (s, NaN) of this tick's regime."""
         return regime_forecast(regime, self._vk, self._grid, st, c, gamma0, rho0, beta)
 
+    def _flight_path_angle(self, tk: float, st: State) -> float:
+        """γ0 (rad): ``flight.flight_path_angle`` when fixed, else asin of the low-passed ẏ/V."""
+        cfg = self.config
+        if cfg.flight_path_angle is not None:
+            return cfg.flight_path_angle
+        q = st.y_d / st.V  # clamped to [-1, 1] as max(-1.0, min(1.0, q)), without the calls
+        q = q if q < 1.0 else 1.0
+        return math.asin(self._gamma.update(tk, q if q > -1.0 else -1.0, cfg.gamma_filter_s))
+
     def _assess_state(self, tk: float, st: State) -> Assessment:
         cfg = self.config
         vk = self._vk
         b, c, c_dot = coefficients(vk, st, self._h)
-        if cfg.flight_path_angle is not None:
-            gamma0 = cfg.flight_path_angle
-        else:
-            sin_now = max(-1.0, min(1.0, st.y_d / st.V))
-            gamma0 = math.asin(self._gamma.update(tk, sin_now, cfg.gamma_filter_s))
+        gamma0 = self._flight_path_angle(tk, st)
         rho0, beta = self._atmos.update(st.y, st.rho, cfg)
         regime = self._regime.update(cfg, vk, st, gamma0)
         sonin = K.sonin_indicator(b, c, c_dot)
@@ -529,8 +541,6 @@ class Monitor:
             )
         return _assessment(
             {
-                **_ASSESSMENT_DEFAULTS,
-                **extra,
                 "t": tk,
                 "level": level,
                 "reason": reason,
@@ -573,6 +583,8 @@ class Monitor:
                 "critical_altitude_low_m": band[0],
                 "critical_altitude_high_m": band[1],
                 "time_to_critical_low_s": band[2],
+                **_IDENTIFICATION_DEFAULTS,
+                **extra,
             }
         )
 
