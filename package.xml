@@ -28,6 +28,9 @@
   <!-- Python libraries by their rosdep keys. rosbags, mcap, mcap-ros2-support, zstandard, lz4
        and rich (the bag format and the console) are installed by pip from setup.py's
        install_requires: not all of them have rosdep keys. -->
+  <!-- the forecast tick's optional compiled kernel (pitchstab_ros/physics/_native*.c): the Python
+       headers; without them the build goes on and the tick runs on numpy -->
+  <build_depend>python3-dev</build_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-mpmath</exec_depend>

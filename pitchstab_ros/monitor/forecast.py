@@ -176,7 +176,7 @@ def envelope_coasting(
     x_now = st.rho / rho0
     s = k1 + k2
     x_min = _Z_MIN * _Z_MIN / (4.0 * s) if s > 0.0 else _INF  # z >= _Z_MIN
-    # (−ΔY, −κ, scale, x_now, descending, the ground's cap on x, a, s, x_min, k1)
+    # (−ΔY, −κ, scale, x_now, descending, the ground's cap on x, a, s); then x_min, k1
     p = (-dY_total, -kappa, scale, x_now, dY_total < 0.0, max(1.0, x_now), k3 - k1 * k1, s)
     kernel = _kernel
     if kernel is not None:  # the same in C, _held_where_invalid included
